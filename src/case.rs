@@ -1,0 +1,715 @@
+//! Case files: TOML read with serde (unknown keys rejected), `--set key=value` overrides, and
+//! one validation pass whose messages name the file, the key, the value and what is allowed.
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use crate::sph::params::{MassFluxField, SchemeParams};
+
+/// Most particles a case may ask for: about 400 bytes a particle, so 2e7 is 8 GB.
+pub const MAX_PARTICLES: usize = 20_000_000;
+/// Bytes of memory a particle costs (state, rates, derived fields, neighbour grid), estimated.
+pub const BYTES_PER_PARTICLE: usize = 400;
+
+/// Everything that can be wrong with a case, as one line.
+#[derive(Debug, thiserror::Error)]
+pub enum CaseError {
+    #[error("{file}: cannot read: {reason}")]
+    Io { file: String, reason: String },
+    #[error("{file}:{line}:{col}: {message}")]
+    Syntax {
+        file: String,
+        line: usize,
+        col: usize,
+        message: String,
+    },
+    #[error("{file}: {message}")]
+    Schema { file: String, message: String },
+    #[error("{file}: {key} = {value}: {allowed}")]
+    Invalid {
+        file: String,
+        key: String,
+        value: String,
+        allowed: String,
+    },
+    #[error("--set {arg}: {reason}")]
+    Override { arg: String, reason: String },
+}
+
+fn one_line(s: &str) -> String {
+    s.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+/// A whole case file.
+#[derive(Debug, Clone, Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Case {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    pub dim: u8,
+    pub domain: Domain,
+    pub resolution: Resolution,
+    #[serde(rename = "phase")]
+    pub phases: Vec<Phase>,
+    #[serde(rename = "region")]
+    pub regions: Vec<Region>,
+    #[serde(default)]
+    pub scheme: SchemeSection,
+    #[serde(default)]
+    pub kernel: KernelSection,
+    pub time: TimeSection,
+    #[serde(default)]
+    pub reference: ReferenceSection,
+    #[serde(default)]
+    pub validate: ValidateSection,
+    #[serde(default)]
+    pub output: OutputSection,
+    /// Where the case was read from (not a key of the file).
+    #[serde(skip)]
+    pub source: PathBuf,
+}
+
+/// The fluid region `[min, max]` (per axis); boundary particles fill a layer of
+/// `boundary_width` outside it.
+#[derive(Debug, Clone, Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Domain {
+    pub min: Vec<f64>,
+    pub max: Vec<f64>,
+    /// Default: two kernel supports (`2 cutoff eta dx`), so that every boundary particle a fluid
+    /// particle sees has a full support of its own.
+    pub boundary_width: Option<f64>,
+}
+
+/// How the lattice of particles is anchored.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Anchor {
+    /// Cell centres counted from `domain.min` (the fluid region's corner); the boundary layer is
+    /// whole cells, at least `boundary_width` wide.
+    Min,
+    /// A particle at the origin.
+    Origin,
+    /// `min` unless it puts particles on a region face, then `origin`.
+    #[default]
+    Auto,
+}
+
+#[derive(Debug, Clone, Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Resolution {
+    /// Particles per unit length (lattice spacing `dx = 1 / per_unit_length`).
+    pub per_unit_length: i64,
+    #[serde(default)]
+    pub anchor: Anchor,
+}
+
+#[derive(Debug, Clone, Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Phase {
+    pub name: String,
+    pub gamma: f64,
+    #[serde(default)]
+    pub p_ref: f64,
+}
+
+#[derive(Debug, Clone, Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoxShape {
+    pub min: Vec<f64>,
+    pub max: Vec<f64>,
+}
+
+/// A uniform state on a box; later regions override earlier ones where they overlap.
+#[derive(Debug, Clone, Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Region {
+    pub phase: String,
+    pub rho: f64,
+    pub p: f64,
+    #[serde(default)]
+    pub velocity: Option<Vec<f64>>,
+    #[serde(rename = "box")]
+    pub shape: BoxShape,
+}
+
+#[derive(Debug, Clone, Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SchemeSection {
+    pub alpha_rho: f64,
+    pub beta_rho: f64,
+    pub alpha_v: f64,
+    pub beta_v: f64,
+    pub alpha_e: f64,
+    pub beta_e: f64,
+    pub mass_flux_in_energy: bool,
+    pub mass_flux_field: MassFluxField,
+    pub grad_h: bool,
+}
+
+impl Default for SchemeSection {
+    fn default() -> Self {
+        let p = SchemeParams::default();
+        SchemeSection {
+            alpha_rho: p.alpha_rho,
+            beta_rho: p.beta_rho,
+            alpha_v: p.alpha_v,
+            beta_v: p.beta_v,
+            alpha_e: p.alpha_e,
+            beta_e: p.beta_e,
+            mass_flux_in_energy: p.mass_flux_in_energy,
+            mass_flux_field: p.mass_flux_field,
+            grad_h: true,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct KernelSection {
+    /// `h = eta (1/n)^(1/d)`.
+    pub eta: f64,
+    /// Kernel support radius in units of `h`.
+    pub cutoff: f64,
+}
+
+impl Default for KernelSection {
+    fn default() -> Self {
+        KernelSection {
+            eta: 1.2,
+            cutoff: 3.0,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimeSection {
+    pub t_end: f64,
+    /// A fixed time step.
+    pub dt: Option<f64>,
+    /// Courant number of a varying time step.
+    pub cfl: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ReferenceKind {
+    #[default]
+    None,
+    /// The exact solution of a two-state 1D Riemann problem.
+    Exact,
+    /// A grid (ALE) reference solution.
+    Grid,
+}
+
+#[derive(Debug, Clone, Deserialize, serde::Serialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct ReferenceSection {
+    #[serde(default)]
+    pub kind: ReferenceKind,
+}
+
+/// Thresholds a headless run is judged by (exit code 1 when one fails).
+#[derive(Debug, Clone, Deserialize, serde::Serialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct ValidateSection {
+    pub l1_rho: Option<f64>,
+    pub l1_u: Option<f64>,
+    pub l1_p: Option<f64>,
+    pub l1_e: Option<f64>,
+    /// Judge L1 errors scaled by the maximum of each exact field.
+    #[serde(default)]
+    pub scaled: bool,
+    /// Largest allowed shock position error, in lattice spacings.
+    pub shock_spacings: Option<f64>,
+    /// Largest allowed contact position error, in lattice spacings.
+    pub contact_spacings: Option<f64>,
+}
+
+/// How often the interactive app and recordings take a frame.
+#[derive(Debug, Clone, Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputSection {
+    pub frame_every_steps: i64,
+    pub frame_every_ms: i64,
+}
+
+impl Default for OutputSection {
+    fn default() -> Self {
+        OutputSection {
+            frame_every_steps: 20,
+            frame_every_ms: 100,
+        }
+    }
+}
+
+impl Case {
+    /// Reads, applies `--set` overrides and validates.
+    pub fn load(path: &Path, overrides: &[String]) -> Result<Case, CaseError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| CaseError::Io {
+            file: file.clone(),
+            reason: e.to_string(),
+        })?;
+        Case::from_toml(&text, &file, overrides)
+    }
+
+    /// Parses case text (`file` names it in messages).
+    pub fn from_toml(text: &str, file: &str, overrides: &[String]) -> Result<Case, CaseError> {
+        // Parse the text as written first, so that errors carry a line and column.
+        let mut case: Case = toml::from_str(text).map_err(|e| syntax_error(text, file, &e))?;
+        if !overrides.is_empty() {
+            let mut table: toml::Table =
+                toml::from_str(text).map_err(|e| syntax_error(text, file, &e))?;
+            for arg in overrides {
+                apply_override(&mut table, arg)?;
+            }
+            case = Case::deserialize(toml::Value::Table(table)).map_err(|e| CaseError::Schema {
+                file: format!("{file} (after --set)"),
+                message: one_line(e.message()),
+            })?;
+        }
+        case.source = PathBuf::from(file);
+        case.validate()?;
+        Ok(case)
+    }
+
+    /// The name of the file this case came from, for messages.
+    pub fn file(&self) -> String {
+        self.source.display().to_string()
+    }
+
+    fn invalid(&self, key: &str, value: impl std::fmt::Display, allowed: &str) -> CaseError {
+        CaseError::Invalid {
+            file: self.file(),
+            key: key.to_string(),
+            value: value.to_string(),
+            allowed: allowed.to_string(),
+        }
+    }
+
+    /// Lattice spacing.
+    pub fn dx(&self) -> f64 {
+        1.0 / self.resolution.per_unit_length as f64
+    }
+
+    /// Width of the boundary layer.
+    pub fn boundary_width(&self) -> f64 {
+        self.domain
+            .boundary_width
+            .unwrap_or(2.0 * self.kernel.cutoff * self.kernel.eta * self.dx())
+    }
+
+    /// The live-tunable part of the scheme.
+    pub fn params(&self) -> SchemeParams {
+        let s = &self.scheme;
+        SchemeParams {
+            alpha_rho: s.alpha_rho,
+            beta_rho: s.beta_rho,
+            alpha_v: s.alpha_v,
+            beta_v: s.beta_v,
+            alpha_e: s.alpha_e,
+            beta_e: s.beta_e,
+            mass_flux_in_energy: s.mass_flux_in_energy,
+            mass_flux_field: s.mass_flux_field,
+        }
+    }
+
+    /// Writes live parameters back (so a restart keeps the edits).
+    pub fn set_params(&mut self, p: &SchemeParams) {
+        let s = &mut self.scheme;
+        s.alpha_rho = p.alpha_rho;
+        s.beta_rho = p.beta_rho;
+        s.alpha_v = p.alpha_v;
+        s.beta_v = p.beta_v;
+        s.alpha_e = p.alpha_e;
+        s.beta_e = p.beta_e;
+        s.mass_flux_in_energy = p.mass_flux_in_energy;
+        s.mass_flux_field = p.mass_flux_field;
+    }
+
+    /// Index of a phase by name.
+    pub fn phase_index(&self, name: &str) -> Option<usize> {
+        self.phases.iter().position(|p| p.name == name)
+    }
+
+    /// Particles per axis of the lattice including the boundary layer, estimated before
+    /// anything is allocated.
+    pub fn particle_estimate(&self) -> f64 {
+        let dx = self.dx();
+        let bw = self.boundary_width();
+        (0..self.dim as usize)
+            .map(|k| {
+                let len = self.domain.max.get(k).copied().unwrap_or(0.0)
+                    - self.domain.min.get(k).copied().unwrap_or(0.0)
+                    + 2.0 * bw;
+                (len / dx).ceil().max(1.0)
+            })
+            .product()
+    }
+
+    fn check_finite(&self, key: &str, v: f64) -> Result<(), CaseError> {
+        if v.is_finite() {
+            Ok(())
+        } else {
+            Err(self.invalid(key, v, "must be a finite number"))
+        }
+    }
+
+    fn check_vec(&self, key: &str, v: &[f64]) -> Result<(), CaseError> {
+        let d = self.dim as usize;
+        if v.len() != d {
+            return Err(self.invalid(
+                key,
+                format!("{v:?}"),
+                &format!("must have {d} component(s), one per axis (dim = {d})"),
+            ));
+        }
+        for (k, &x) in v.iter().enumerate() {
+            self.check_finite(&format!("{key}[{k}]"), x)?;
+        }
+        Ok(())
+    }
+
+    fn check_range(&self, key: &str, v: f64, lo: f64, hi: f64) -> Result<(), CaseError> {
+        if v.is_finite() && v >= lo && v <= hi {
+            Ok(())
+        } else {
+            Err(self.invalid(key, v, &format!("must lie in [{lo}, {hi}]")))
+        }
+    }
+
+    /// Every check that needs no particles.
+    pub fn validate(&self) -> Result<(), CaseError> {
+        if self.name.trim().is_empty() {
+            return Err(self.invalid("name", "\"\"", "must not be empty"));
+        }
+        if self.dim != 1 && self.dim != 2 {
+            return Err(self.invalid("dim", self.dim, "must be 1 or 2"));
+        }
+        self.check_vec("domain.min", &self.domain.min)?;
+        self.check_vec("domain.max", &self.domain.max)?;
+        for k in 0..self.dim as usize {
+            if self.domain.max[k] <= self.domain.min[k] {
+                return Err(self.invalid(
+                    &format!("domain.max[{k}]"),
+                    self.domain.max[k],
+                    &format!(
+                        "must be greater than domain.min[{k}] = {}",
+                        self.domain.min[k]
+                    ),
+                ));
+            }
+        }
+        if let Some(bw) = self.domain.boundary_width {
+            self.check_range("domain.boundary_width", bw, 0.0, 1e6)?;
+        }
+        let r = self.resolution.per_unit_length;
+        if !(2..=1_000_000).contains(&r) {
+            return Err(self.invalid(
+                "resolution.per_unit_length",
+                r,
+                "must be a whole number from 2 to 1000000",
+            ));
+        }
+        self.check_range("kernel.eta", self.kernel.eta, 0.5, 3.0)?;
+        self.check_range("kernel.cutoff", self.kernel.cutoff, 2.0, 5.0)?;
+        let count = self.particle_estimate();
+        if count > MAX_PARTICLES as f64 {
+            let gb = count * BYTES_PER_PARTICLE as f64 / 1e9;
+            return Err(self.invalid(
+                "resolution.per_unit_length",
+                r,
+                &format!(
+                    "would make {count:.3e} particles (about {gb:.1} GB); at most {MAX_PARTICLES} are allowed: lower the resolution"
+                ),
+            ));
+        }
+        if self.phases.is_empty() {
+            return Err(self.invalid("phase", "[]", "at least one [[phase]] is needed"));
+        }
+        for (i, ph) in self.phases.iter().enumerate() {
+            if ph.name.trim().is_empty() {
+                return Err(self.invalid(&format!("phase[{i}].name"), "\"\"", "must not be empty"));
+            }
+            if self.phases[..i].iter().any(|q| q.name == ph.name) {
+                return Err(self.invalid(
+                    &format!("phase[{i}].name"),
+                    format!("{:?}", ph.name),
+                    "must differ from the names of the phases before it",
+                ));
+            }
+            if !(ph.gamma.is_finite() && ph.gamma > 1.0 && ph.gamma <= 100.0) {
+                return Err(self.invalid(
+                    &format!("phase[{i}].gamma"),
+                    ph.gamma,
+                    "must be greater than 1 (and at most 100)",
+                ));
+            }
+            self.check_range(&format!("phase[{i}].p_ref"), ph.p_ref, 0.0, 1e15)?;
+        }
+        if self.regions.is_empty() {
+            return Err(self.invalid("region", "[]", "at least one [[region]] is needed"));
+        }
+        let bw = self.boundary_width();
+        for (i, reg) in self.regions.iter().enumerate() {
+            let key = |k: &str| format!("region[{i}].{k}");
+            let Some(pi) = self.phase_index(&reg.phase) else {
+                let names: Vec<_> = self.phases.iter().map(|p| p.name.as_str()).collect();
+                return Err(self.invalid(
+                    &key("phase"),
+                    format!("{:?}", reg.phase),
+                    &format!("must name a [[phase]]: one of {names:?}"),
+                ));
+            };
+            if !(reg.rho.is_finite() && reg.rho > 0.0) {
+                return Err(self.invalid(&key("rho"), reg.rho, "must be a finite number > 0"));
+            }
+            self.check_finite(&key("p"), reg.p)?;
+            let ph = &self.phases[pi];
+            if reg.p + ph.p_ref <= 0.0 {
+                return Err(self.invalid(
+                    &key("p"),
+                    reg.p,
+                    &format!(
+                        "p + p_ref must be > 0 (phase {:?} has p_ref = {}), else the sound speed is not real",
+                        ph.name, ph.p_ref
+                    ),
+                ));
+            }
+            if let Some(v) = &reg.velocity {
+                self.check_vec(&key("velocity"), v)?;
+            }
+            self.check_vec(&key("box.min"), &reg.shape.min)?;
+            self.check_vec(&key("box.max"), &reg.shape.max)?;
+            for k in 0..self.dim as usize {
+                let (lo, hi) = (reg.shape.min[k], reg.shape.max[k]);
+                if hi <= lo {
+                    return Err(self.invalid(
+                        &key(&format!("box.max[{k}]")),
+                        hi,
+                        &format!("must be greater than box.min[{k}] = {lo}"),
+                    ));
+                }
+                let (dlo, dhi) = (self.domain.min[k] - bw, self.domain.max[k] + bw);
+                if hi <= dlo || lo >= dhi {
+                    return Err(self.invalid(
+                        &key("box"),
+                        format!("{:?}..{:?}", reg.shape.min, reg.shape.max),
+                        &format!(
+                            "lies outside the domain with its boundary layer ({dlo}..{dhi} on axis {k})"
+                        ),
+                    ));
+                }
+            }
+        }
+        for (i, ph) in self.phases.iter().enumerate() {
+            if !self.regions.iter().any(|r| r.phase == ph.name) {
+                return Err(self.invalid(
+                    &format!("phase[{i}].name"),
+                    format!("{:?}", ph.name),
+                    "is not used by any [[region]]: remove the phase or use it",
+                ));
+            }
+        }
+        let s = &self.scheme;
+        for (k, v) in [
+            ("scheme.alpha_rho", s.alpha_rho),
+            ("scheme.beta_rho", s.beta_rho),
+            ("scheme.alpha_v", s.alpha_v),
+            ("scheme.beta_v", s.beta_v),
+            ("scheme.alpha_e", s.alpha_e),
+            ("scheme.beta_e", s.beta_e),
+        ] {
+            self.check_range(k, v, 0.0, SchemeParams::MAX_COEFFICIENT)?;
+        }
+        let t = &self.time;
+        if !(t.t_end.is_finite() && t.t_end > 0.0) {
+            return Err(self.invalid("time.t_end", t.t_end, "must be a finite number > 0"));
+        }
+        match (t.dt, t.cfl) {
+            (Some(_), Some(_)) | (None, None) => {
+                return Err(self.invalid(
+                    "time",
+                    "dt and cfl",
+                    "give exactly one of time.dt (fixed step) or time.cfl (varying step)",
+                ));
+            }
+            (Some(dt), None) => {
+                if !(dt.is_finite() && dt > 0.0 && dt <= t.t_end) {
+                    return Err(self.invalid(
+                        "time.dt",
+                        dt,
+                        &format!("must be > 0 and at most time.t_end = {}", t.t_end),
+                    ));
+                }
+                if t.t_end / dt > 1e9 {
+                    return Err(self.invalid(
+                        "time.dt",
+                        dt,
+                        "would take more than 1e9 steps to reach time.t_end",
+                    ));
+                }
+            }
+            (None, Some(c)) => {
+                if !(c.is_finite() && c > 0.0 && c <= 1.0) {
+                    return Err(self.invalid("time.cfl", c, "must lie in (0, 1]"));
+                }
+            }
+        }
+        if self.reference.kind == ReferenceKind::Exact && self.dim != 1 {
+            return Err(self.invalid(
+                "reference.kind",
+                "\"exact\"",
+                "needs a 1D case (dim = 1); use \"none\" or \"grid\" in 2D",
+            ));
+        }
+        let v = &self.validate;
+        for (k, x) in [
+            ("validate.l1_rho", v.l1_rho),
+            ("validate.l1_u", v.l1_u),
+            ("validate.l1_p", v.l1_p),
+            ("validate.l1_e", v.l1_e),
+            ("validate.shock_spacings", v.shock_spacings),
+            ("validate.contact_spacings", v.contact_spacings),
+        ] {
+            if let Some(x) = x
+                && !(x.is_finite() && x > 0.0)
+            {
+                return Err(self.invalid(k, x, "must be a finite number > 0"));
+            }
+        }
+        let o = &self.output;
+        if !(1..=1_000_000).contains(&o.frame_every_steps) {
+            return Err(self.invalid(
+                "output.frame_every_steps",
+                o.frame_every_steps,
+                "must be a whole number from 1 to 1000000",
+            ));
+        }
+        if !(0..=3_600_000).contains(&o.frame_every_ms) {
+            return Err(self.invalid(
+                "output.frame_every_ms",
+                o.frame_every_ms,
+                "must be a whole number of milliseconds from 0 to 3600000",
+            ));
+        }
+        Ok(())
+    }
+}
+
+fn syntax_error(text: &str, file: &str, e: &toml::de::Error) -> CaseError {
+    let (line, col) = match e.span() {
+        Some(span) => {
+            let before = &text[..span.start.min(text.len())];
+            let line = before.matches('\n').count() + 1;
+            let col = before.len() - before.rfind('\n').map_or(0, |p| p + 1) + 1;
+            (line, col)
+        }
+        None => (0, 0),
+    };
+    CaseError::Syntax {
+        file: file.to_string(),
+        line,
+        col,
+        message: one_line(e.message()),
+    }
+}
+
+/// Applies `key.path=value` to a parsed table. The value is read as TOML (`0.5`, `true`,
+/// `"rho"`, `[0.0, 1.0]`); anything that is not TOML is taken as a string. Array elements are
+/// addressed by index: `region.1.rho=2.0`.
+pub fn apply_override(table: &mut toml::Table, arg: &str) -> Result<(), CaseError> {
+    let err = |reason: String| CaseError::Override {
+        arg: arg.to_string(),
+        reason,
+    };
+    let Some((key, raw)) = arg.split_once('=') else {
+        return Err(err("expected key=value, e.g. scheme.alpha_rho=0.0".into()));
+    };
+    let key = key.trim();
+    let raw = raw.trim();
+    let value = match toml::from_str::<toml::Table>(&format!("v = {raw}")) {
+        Ok(mut t) => t
+            .remove("v")
+            .unwrap_or(toml::Value::String(raw.to_string())),
+        Err(_) => toml::Value::String(raw.to_string()),
+    };
+    let parts: Vec<&str> = key.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err(err(format!("{key:?} is not a dotted key path")));
+    }
+    if !table.contains_key(parts[0]) {
+        match parts.len() {
+            1 => {
+                table.insert(parts[0].to_string(), value);
+                return Ok(());
+            }
+            // A section left out of the file (all defaults) may still be overridden.
+            2 => {
+                table.insert(parts[0].to_string(), toml::Value::Table(toml::Table::new()));
+            }
+            _ => return Err(err(format!("the case has no [{}] section", parts[0]))),
+        }
+    }
+    let Some(mut cur) = table.get_mut(parts[0]) else {
+        return Err(err(format!("the case has no [{}] section", parts[0])));
+    };
+    if parts.len() == 1 {
+        *cur = value;
+        return Ok(());
+    }
+    // serde names arrays of tables `phase` and `region`; let `region.1` address them.
+    for (depth, part) in parts.iter().enumerate().skip(1) {
+        let last = depth == parts.len() - 1;
+        match cur {
+            toml::Value::Table(t) => {
+                if last {
+                    t.insert(part.to_string(), value);
+                    return Ok(());
+                }
+                cur = match t.get_mut(*part) {
+                    Some(v) => v,
+                    None => {
+                        return Err(err(format!(
+                            "no key {part:?} under {}",
+                            parts[..depth].join(".")
+                        )));
+                    }
+                };
+            }
+            toml::Value::Array(a) => {
+                let len = a.len();
+                let idx: usize = part.parse().map_err(|_| {
+                    err(format!(
+                        "{} is a list: address an element by index 0..{len}",
+                        parts[..depth].join(".")
+                    ))
+                })?;
+                let Some(elem) = a.get_mut(idx) else {
+                    return Err(err(format!(
+                        "index {idx} is past the end of {} (it has {len} element(s))",
+                        parts[..depth].join(".")
+                    )));
+                };
+                if last {
+                    *elem = value;
+                    return Ok(());
+                }
+                cur = elem;
+            }
+            _ => {
+                return Err(err(format!(
+                    "{} is a value, not a section",
+                    parts[..depth].join(".")
+                )));
+            }
+        }
+    }
+    Err(err(format!(
+        "{key:?} names a whole section; name a key inside it"
+    )))
+}

@@ -1,0 +1,387 @@
+//! A run without a terminal UI: step a case to `t_end`, compare with its reference, and write
+//! `profiles.csv` and `summary.json` (atomically) into an output directory.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::case::Case;
+use crate::sph::{AnySimulation, BlowUp, Drift, SchemeParams, Snapshot};
+use crate::validation::{self, ErrorReport, Exact};
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Status {
+    Finished,
+    BlowUp,
+    Interrupted,
+}
+
+/// Mass of one region: particles against the exact value.
+#[derive(Debug, Clone, Serialize)]
+pub struct RegionMass {
+    pub region: String,
+    pub particles: f64,
+    pub exact: f64,
+    pub relative_error: f64,
+}
+
+/// Everything `summary.json` holds.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    pub case: String,
+    pub case_file: String,
+    pub dim: usize,
+    pub particles: usize,
+    pub fluid_particles: usize,
+    pub steps: u64,
+    pub t: f64,
+    pub t_end: f64,
+    pub status: Status,
+    pub blow_up: Option<BlowUp>,
+    pub wall_s: f64,
+    pub threads: usize,
+    pub particle_steps_per_s: f64,
+    pub pair_interactions_per_s: f64,
+    /// Ordered pairs inside the cutoff, summed over every rate pass.
+    pub pair_interactions: u64,
+    pub max_courant: f64,
+    pub params: SchemeParams,
+    pub eta: f64,
+    pub cutoff: f64,
+    pub grad_h: bool,
+    pub lattice_anchor: String,
+    pub region_mass: Vec<RegionMass>,
+    pub errors: Option<ErrorReport>,
+    pub exact_valid: Option<bool>,
+    pub conservation_drift: Drift,
+    pub validation_failures: Vec<String>,
+}
+
+/// Options of a headless run.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    pub out_dir: Option<PathBuf>,
+    /// Show a progress bar (only drawn when stderr is a terminal).
+    pub progress: bool,
+    /// Set from a Ctrl-C handler to stop the run and keep what it has.
+    pub stop: Option<Arc<AtomicBool>>,
+}
+
+/// The result of a run, kept in memory for tests and benchmarks.
+pub struct RunResult {
+    pub summary: Summary,
+    pub snapshot: Snapshot,
+    pub exact: Option<Exact>,
+    pub out_dir: Option<PathBuf>,
+}
+
+/// Per-step observer (a recording, for instance); called after every step.
+pub trait Observer {
+    fn on_step(&mut self, sim: &mut AnySimulation, exact: Option<&Exact>);
+    fn on_end(&mut self, _sim: &mut AnySimulation, _status: Status, _message: &str) {}
+}
+
+/// No observer.
+pub struct NoObserver;
+impl Observer for NoObserver {
+    fn on_step(&mut self, _sim: &mut AnySimulation, _exact: Option<&Exact>) {}
+}
+
+/// Runs a case to its end time (or a blow-up, or a stop request).
+pub fn run(
+    case: &Case,
+    opts: &RunOptions,
+    observer: &mut dyn Observer,
+) -> anyhow::Result<RunResult> {
+    let exact = validation::exact_reference(case)?;
+    let mut sim = AnySimulation::new(case)?;
+    let t_end = sim.t_end();
+    let bar = if opts.progress {
+        crate::progress::bar(&format!("{} ({} particles)", case.name, sim.len()))
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let start = Instant::now();
+    let mut pairs = 0u64;
+    let mut max_courant: f64 = 0.0;
+    let mut status = Status::Finished;
+    let mut blow_up = None;
+    while !sim.finished() {
+        if opts
+            .stop
+            .as_ref()
+            .is_some_and(|s| s.load(Ordering::Relaxed))
+        {
+            status = Status::Interrupted;
+            break;
+        }
+        match sim.step() {
+            Ok(info) => {
+                pairs += info.pairs;
+                max_courant = max_courant.max(info.courant);
+                observer.on_step(&mut sim, exact.as_ref());
+                crate::progress::set(&bar, info.t, t_end);
+            }
+            Err(b) => {
+                status = Status::BlowUp;
+                blow_up = Some(b);
+                break;
+            }
+        }
+    }
+    let wall_s = start.elapsed().as_secs_f64();
+    bar.finish_and_clear();
+    let message = match (&status, &blow_up) {
+        (Status::BlowUp, Some(b)) => b.to_string(),
+        (Status::Interrupted, _) => format!("interrupted at t = {:e}", sim.time()),
+        _ => "finished".to_string(),
+    };
+    observer.on_end(&mut sim, status, &message);
+    let snapshot = sim.snapshot();
+    let errors = exact
+        .as_ref()
+        .map(|ex| validation::compare(&snapshot, ex, case.dx()));
+    let setup = sim.setup();
+    let summary = Summary {
+        case: case.name.clone(),
+        case_file: case.file(),
+        dim: sim.dim(),
+        particles: sim.len(),
+        fluid_particles: snapshot.boundary.iter().filter(|b| !**b).count(),
+        steps: sim.steps(),
+        t: sim.time(),
+        t_end,
+        status,
+        blow_up,
+        wall_s,
+        threads: rayon::current_num_threads(),
+        particle_steps_per_s: sim.len() as f64 * sim.steps() as f64 / wall_s.max(1e-9),
+        pair_interactions_per_s: pairs as f64 / wall_s.max(1e-9),
+        pair_interactions: pairs,
+        max_courant,
+        params: sim.params(),
+        eta: case.kernel.eta,
+        cutoff: case.kernel.cutoff,
+        grad_h: case.scheme.grad_h,
+        lattice_anchor: format!("{:?}", setup.anchor).to_lowercase(),
+        region_mass: setup
+            .region_names
+            .iter()
+            .zip(&setup.region_mass)
+            .map(|(name, &(p, x))| RegionMass {
+                region: name.clone(),
+                particles: p,
+                exact: x,
+                relative_error: if x > 0.0 { (p - x) / x } else { 0.0 },
+            })
+            .collect(),
+        exact_valid: errors.as_ref().map(|e| e.valid),
+        validation_failures: match &errors {
+            Some(e) if status == Status::Finished => validation::check_thresholds(case, e),
+            _ => Vec::new(),
+        },
+        errors,
+        conservation_drift: sim.drift(),
+    };
+    let out_dir = match &opts.out_dir {
+        Some(dir) => {
+            write_outputs(dir, &summary, &snapshot, exact.as_ref())?;
+            Some(dir.clone())
+        }
+        None => None,
+    };
+    Ok(RunResult {
+        summary,
+        snapshot,
+        exact,
+        out_dir,
+    })
+}
+
+/// `runs/<case>-<UTC timestamp>/`.
+pub fn default_out_dir(case: &Case) -> PathBuf {
+    PathBuf::from("runs").join(format!("{}-{}", case.name, timestamp()))
+}
+
+/// UTC `YYYYMMDD-HHMMSS` (no time-zone database needed).
+pub fn timestamp() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs() as i64)
+        .unwrap_or(0);
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + if m <= 2 { 1 } else { 0 };
+    format!(
+        "{y:04}{m:02}{d:02}-{:02}{:02}{:02}",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
+}
+
+/// Writes `bytes` to `path` through a temporary file in the same directory and a rename, so a
+/// reader never sees half a file.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir)?;
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.tmp"));
+    {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+    }
+    std::fs::rename(&tmp, path)
+}
+
+/// `profiles.csv`: one row per particle, in lattice order.
+pub fn profiles_csv(s: &Snapshot, exact: Option<&Exact>) -> String {
+    let two = s.dim > 1;
+    let mut out = String::with_capacity(s.len() * 160);
+    out.push_str(if two {
+        "x,y,rho,n,n_sum,u,v,p,e,phase,boundary"
+    } else {
+        "x,rho,n,n_sum,u,p,e,phase,boundary"
+    });
+    if exact.is_some() {
+        out.push_str(",rho_exact,u_exact,p_exact,e_exact");
+    }
+    out.push('\n');
+    use std::fmt::Write as _;
+    for i in 0..s.len() {
+        let phase = s
+            .phase_names
+            .get(s.phase[i] as usize)
+            .map(String::as_str)
+            .unwrap_or("?");
+        let b = s.boundary[i] as u8;
+        if two {
+            let _ = write!(
+                out,
+                "{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{phase},{b}",
+                s.x[i], s.y[i], s.rho[i], s.n[i], s.n_sum[i], s.u[i], s.v[i], s.p[i], s.e[i]
+            );
+        } else {
+            let _ = write!(
+                out,
+                "{:e},{:e},{:e},{:e},{:e},{:e},{:e},{phase},{b}",
+                s.x[i], s.rho[i], s.n[i], s.n_sum[i], s.u[i], s.p[i], s.e[i]
+            );
+        }
+        if let Some(ex) = exact {
+            let f = ex.at(s.x[i], s.t);
+            let _ = write!(out, ",{:e},{:e},{:e},{:e}", f[0], f[1], f[2], f[3]);
+        }
+        out.push('\n');
+    }
+    out
+}
+
+fn write_outputs(
+    dir: &Path,
+    summary: &Summary,
+    s: &Snapshot,
+    exact: Option<&Exact>,
+) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| {
+        anyhow::anyhow!("cannot create the output directory {}: {e}", dir.display())
+    })?;
+    write_atomic(&dir.join("profiles.csv"), profiles_csv(s, exact).as_bytes())
+        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", dir.join("profiles.csv").display()))?;
+    let json = serde_json::to_string_pretty(summary)?;
+    write_atomic(&dir.join("summary.json"), json.as_bytes())
+        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", dir.join("summary.json").display()))?;
+    Ok(())
+}
+
+/// The short table a headless run prints.
+pub fn table(s: &Summary) -> String {
+    let mut o = String::new();
+    use std::fmt::Write as _;
+    let _ = writeln!(
+        o,
+        "case {} ({}D): {} particles ({} fluid), {} steps to t = {:.4e} [{:?}]",
+        s.case, s.dim, s.particles, s.fluid_particles, s.steps, s.t, s.status
+    );
+    let _ = writeln!(
+        o,
+        "  wall {:.3} s on {} thread(s): {:.3e} particle-steps/s, {:.3e} pair interactions/s",
+        s.wall_s, s.threads, s.particle_steps_per_s, s.pair_interactions_per_s
+    );
+    if let Some(b) = &s.blow_up {
+        let _ = writeln!(o, "  STOPPED: {b}");
+    }
+    if let Some(e) = &s.errors {
+        let _ = writeln!(
+            o,
+            "  {:<5} {:>10} {:>10} {:>10} {:>10}",
+            "field", "L1", "L2", "Linf", "L1/max"
+        );
+        for ((f, a), (_, sc)) in e.absolute.iter().zip(&e.scaled) {
+            let _ = writeln!(
+                o,
+                "  {:<5} {:>10.3e} {:>10.3e} {:>10.3e} {:>10.3e}",
+                f, a.l1, a.l2, a.linf, sc.l1
+            );
+        }
+        for (side, d) in &e.shocks {
+            let _ = writeln!(
+                o,
+                "  {side} shock: {d:+.2} spacings from the exact position"
+            );
+        }
+        if let Some(c) = e.contact {
+            let _ = writeln!(o, "  contact: {c:+.2} spacings from the exact position");
+        }
+        if !e.valid {
+            let _ = writeln!(
+                o,
+                "  NOTE: a wave of the exact solution reached a domain end at t = {:.4e}: the comparison is not valid at t = {:.4e}",
+                e.valid_until, s.t
+            );
+        }
+    }
+    let d = &s.conservation_drift;
+    let _ = writeln!(
+        o,
+        "  conservation drift: mass {:.1e}, momentum {:.1e}, energy {:.2e}",
+        d.mass, d.momentum, d.energy
+    );
+    for r in &s.region_mass {
+        if r.relative_error.abs() > 1e-12 {
+            let _ = writeln!(
+                o,
+                "  {}: particle mass {:.6e}, exact {:.6e} ({:+.2e})",
+                r.region, r.particles, r.exact, r.relative_error
+            );
+        }
+    }
+    if s.validation_failures.is_empty() {
+        if s.errors.is_some() && s.status == Status::Finished {
+            let _ = writeln!(o, "  validate: passed");
+        }
+    } else {
+        for f in &s.validation_failures {
+            let _ = writeln!(o, "  validate FAILED: {f}");
+        }
+    }
+    o
+}

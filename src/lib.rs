@@ -1,0 +1,14 @@
+//! sphview: a number-density SPH solver for compressible multiphase shock physics, with the
+//! exact stiffened-gas Riemann reference, case files, headless validation runs, a terminal UI
+//! and Rerun recordings.
+//!
+//! The numerical core (`sph`) knows nothing of threads, terminals or Rerun; `recording` is the
+//! only module that imports `rerun`, `tui` the only one that talks to the terminal.
+
+pub mod case;
+pub mod headless;
+pub mod progress;
+pub mod recording;
+pub mod riemann;
+pub mod sph;
+pub mod validation;

@@ -1,0 +1,11 @@
+//! The summed number density and the grad-h factor (`scheme.md`, eq. 1 and Kernel):
+//! `n_i = sum_j W(r_ij, h_i)` (the particle itself included) and
+//! `Omega_i = 1 + (h_i / (d n_i)) sum_j dW_ij(h_i)/dh_i`.
+//! The summed `n` is a diagnostic beside the evolved one (and the start-up value); `Omega`
+//! uses the evolved `n_i`, as `h_i` follows from it.
+
+/// `Omega_i` from the summed `dW/dh`.
+#[inline(always)]
+pub fn omega(h_i: f64, n_i: f64, dim: usize, sum_dwdh: f64) -> f64 {
+    1.0 + h_i / (dim as f64 * n_i) * sum_dwdh
+}

@@ -1,0 +1,202 @@
+//! A cell-list neighbour search: cells of side `R h_max`, particles counting-sorted by cell, so
+//! the candidates of a particle are the particles of the 3 (1D) or 3 x 3 (2D) cells around it,
+//! visited in a fixed order (which keeps every sum deterministic).
+
+use super::dim::Vector;
+
+/// Cells over the bounding box of the particles, rebuilt each time positions change; its
+/// buffers are kept between builds so a step allocates nothing once warm.
+#[derive(Debug, Default, Clone)]
+pub struct CellGrid {
+    origin: [f64; 2],
+    inv_size: f64,
+    dims: [usize; 2],
+    /// `cell_start[c]..cell_start[c + 1]` indexes `order` for cell `c`.
+    cell_start: Vec<u32>,
+    /// Particle indices sorted by cell (stable: by index within a cell).
+    order: Vec<u32>,
+    cell_of: Vec<u32>,
+    cursor: Vec<u32>,
+}
+
+impl CellGrid {
+    /// Sorts `x` into cells of side at least `cell_size` (larger if the particles spread so far
+    /// that the grid would have more than `4 N + 64` cells, as a runaway particle can make it).
+    pub fn build<V: Vector>(&mut self, x: &[V], cell_size: f64) {
+        let d = V::DIM;
+        let mut lo = [f64::INFINITY; 2];
+        let mut hi = [f64::NEG_INFINITY; 2];
+        for p in x {
+            for k in 0..d {
+                let c = p.get(k);
+                lo[k] = lo[k].min(c);
+                hi[k] = hi[k].max(c);
+            }
+        }
+        if x.is_empty() {
+            lo = [0.0; 2];
+            hi = [0.0; 2];
+        }
+        let max_cells = (4 * x.len() + 64) as f64;
+        let mut size = cell_size.max(1e-300);
+        loop {
+            let mut total = 1.0;
+            for k in 0..d {
+                total *= ((hi[k] - lo[k]) / size).floor() + 1.0;
+            }
+            if total <= max_cells {
+                break;
+            }
+            size *= 2.0;
+        }
+        self.inv_size = 1.0 / size;
+        self.origin = lo;
+        self.dims = [1, 1];
+        for k in 0..d {
+            self.dims[k] = (((hi[k] - lo[k]) * self.inv_size).floor() as usize) + 1;
+        }
+        let ncell = self.dims[0] * self.dims[1];
+        let mut cell_of = std::mem::take(&mut self.cell_of);
+        cell_of.clear();
+        cell_of.extend(x.iter().map(|&p| self.cell_index(p) as u32));
+        self.cell_of = cell_of;
+        self.cell_start.clear();
+        self.cell_start.resize(ncell + 1, 0);
+        for &c in &self.cell_of {
+            self.cell_start[c as usize + 1] += 1;
+        }
+        for c in 0..ncell {
+            self.cell_start[c + 1] += self.cell_start[c];
+        }
+        self.order.clear();
+        self.order.resize(x.len(), 0);
+        self.cursor.clear();
+        self.cursor.extend_from_slice(&self.cell_start[..ncell]);
+        for (i, &c) in self.cell_of.iter().enumerate() {
+            let slot = &mut self.cursor[c as usize];
+            self.order[*slot as usize] = i as u32;
+            *slot += 1;
+        }
+    }
+
+    #[inline(always)]
+    fn coord<V: Vector>(&self, p: V, k: usize) -> usize {
+        let c = ((p.get(k) - self.origin[k]) * self.inv_size).floor();
+        if c <= 0.0 {
+            0
+        } else {
+            (c as usize).min(self.dims[k] - 1)
+        }
+    }
+
+    #[inline(always)]
+    fn cell_index<V: Vector>(&self, p: V) -> usize {
+        if V::DIM == 1 {
+            self.coord(p, 0)
+        } else {
+            self.coord(p, 1) * self.dims[0] + self.coord(p, 0)
+        }
+    }
+
+    /// Particle indices in cell order (for re-sorting particle arrays).
+    pub fn order(&self) -> &[u32] {
+        &self.order
+    }
+
+    /// Calls `f(j)` for every particle `j` in the cells around position `p` (itself included
+    /// if `p` is a particle's position), in a fixed order.
+    #[inline(always)]
+    pub fn for_each_candidate<V: Vector>(&self, p: V, mut f: impl FnMut(usize)) {
+        let cx = self.coord(p, 0);
+        let x0 = cx.saturating_sub(1);
+        let x1 = (cx + 1).min(self.dims[0] - 1);
+        if V::DIM == 1 {
+            let s = self.cell_start[x0] as usize;
+            let e = self.cell_start[x1 + 1] as usize;
+            for &j in &self.order[s..e] {
+                f(j as usize);
+            }
+        } else {
+            let cy = self.coord(p, 1);
+            let y0 = cy.saturating_sub(1);
+            let y1 = (cy + 1).min(self.dims[1] - 1);
+            for y in y0..=y1 {
+                // The cells of one row are contiguous in `order`.
+                let s = self.cell_start[y * self.dims[0] + x0] as usize;
+                let e = self.cell_start[y * self.dims[0] + x1 + 1] as usize;
+                for &j in &self.order[s..e] {
+                    f(j as usize);
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DVec2;
+
+    /// A small deterministic generator, so the test needs no crate.
+    fn lcg(state: &mut u64) -> f64 {
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*state >> 11) as f64) / ((1u64 << 53) as f64)
+    }
+
+    fn check<V: Vector>(x: &[V], h: &[f64], cutoff: f64) {
+        let hmax = h.iter().cloned().fold(0.0, f64::max);
+        let mut g = CellGrid::default();
+        g.build(x, cutoff * hmax);
+        for i in 0..x.len() {
+            let mut got = Vec::new();
+            g.for_each_candidate(x[i], |j| {
+                let r = (cutoff * h[i].max(h[j])).powi(2);
+                if (x[i] - x[j]).norm2() < r {
+                    got.push(j);
+                }
+            });
+            got.sort_unstable();
+            let want: Vec<usize> = (0..x.len())
+                .filter(|&j| (x[i] - x[j]).norm2() < (cutoff * h[i].max(h[j])).powi(2))
+                .collect();
+            assert_eq!(got, want, "particle {i}");
+        }
+    }
+
+    #[test]
+    fn equals_brute_force_1d_with_boundary_layers() {
+        // A tube lattice with boundary particles past both ends and a jittered interior.
+        let dx = 0.01;
+        let mut s = 7;
+        let x: Vec<f64> = (-8..108)
+            .map(|k| (k as f64 + 0.5) * dx + 0.3 * dx * (lcg(&mut s) - 0.5))
+            .collect();
+        let h: Vec<f64> = x
+            .iter()
+            .map(|_| 1.2 * dx * (0.7 + 0.6 * lcg(&mut s)))
+            .collect();
+        check(&x, &h, 3.0);
+    }
+
+    #[test]
+    fn equals_brute_force_2d_edges_and_corners() {
+        let dx = 0.05;
+        let mut s = 11;
+        let mut x = Vec::new();
+        for i in -6..26 {
+            for j in -6..26 {
+                let p = DVec2::new(i as f64 * dx, j as f64 * dx);
+                x.push(p + DVec2::new(lcg(&mut s) - 0.5, lcg(&mut s) - 0.5) * 0.4 * dx);
+            }
+        }
+        // A far outlier stretches the box: the grid must coarsen, not explode.
+        x.push(DVec2::new(50.0, -30.0));
+        let h: Vec<f64> = x
+            .iter()
+            .map(|_| 1.2 * dx * (0.8 + 0.4 * lcg(&mut s)))
+            .collect();
+        check(&x, &h, 3.0);
+    }
+}

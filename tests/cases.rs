@@ -1,0 +1,169 @@
+//! Case files: every shipped case loads; every file of the invalid corpus is rejected with its
+//! named message (the `# expect:` line at its top); `--set` overrides reach the case.
+
+use std::path::Path;
+
+use sphview::case::{Case, CaseError};
+
+#[test]
+fn shipped_cases_load() {
+    let mut count = 0;
+    for entry in std::fs::read_dir("cases").expect("cases/ exists") {
+        let path = entry.expect("readable").path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            Case::load(&path, &[]).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            count += 1;
+        }
+    }
+    assert!(
+        count >= 4,
+        "expected the four benchmark cases, found {count}"
+    );
+}
+
+#[test]
+fn invalid_corpus_is_rejected_with_named_messages() {
+    let dir = Path::new("tests/invalid");
+    let mut checked = 0;
+    for entry in std::fs::read_dir(dir).expect("tests/invalid exists") {
+        let path = entry.expect("readable").path();
+        let text = std::fs::read_to_string(&path).expect("readable");
+        let expect = text
+            .lines()
+            .next()
+            .and_then(|l| l.strip_prefix("# expect: "))
+            .unwrap_or_else(|| panic!("{}: first line must be '# expect: ...'", path.display()))
+            .to_string();
+        let err = match Case::load(&path, &[]).and_then(|c| {
+            // Some errors appear only when the lattice or the reference is built.
+            sphview::validation::exact_reference(&c)?;
+            sphview::sph::AnySimulation::new(&c).map(|_| ())
+        }) {
+            Ok(()) => panic!(
+                "{} was accepted; expected an error containing {expect:?}",
+                path.display()
+            ),
+            Err(e) => e.to_string(),
+        };
+        assert!(
+            err.contains(&expect),
+            "{}: message {err:?} does not contain {expect:?}",
+            path.display()
+        );
+        assert!(
+            err.contains(&path.display().to_string()),
+            "{err:?} does not name the file"
+        );
+        assert!(!err.contains('\n'), "{err:?} is not one line");
+        checked += 1;
+    }
+    assert!(
+        checked >= 20,
+        "the corpus should hold at least 20 files, found {checked}"
+    );
+}
+
+#[test]
+fn missing_file_is_named() {
+    let err = Case::load(Path::new("cases/no-such-case.toml"), &[]).unwrap_err();
+    assert!(matches!(err, CaseError::Io { .. }));
+    assert!(
+        err.to_string()
+            .starts_with("cases/no-such-case.toml: cannot read"),
+        "{err}"
+    );
+}
+
+#[test]
+fn overrides_reach_the_case() {
+    let c = Case::load(
+        Path::new("cases/air-air.toml"),
+        &[
+            "scheme.alpha_rho=0.0".into(),
+            "resolution.per_unit_length=800".into(),
+            "region.1.rho=0.25".into(),
+            "kernel.eta=1.4".into(),
+        ],
+    )
+    .expect("valid overrides");
+    assert_eq!(c.scheme.alpha_rho, 0.0);
+    assert_eq!(c.resolution.per_unit_length, 800);
+    assert_eq!(c.regions[1].rho, 0.25);
+    assert_eq!(c.kernel.eta, 1.4);
+}
+
+#[test]
+fn bad_overrides_are_named() {
+    let path = Path::new("cases/air-air.toml");
+    let e = Case::load(path, &["scheme.alpha_rho".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("expected key=value"), "{e}");
+    let e = Case::load(path, &["scheme.alpha_rhoo=1".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("unknown field `alpha_rhoo`"), "{e}");
+    let e = Case::load(path, &["region.7.rho=1".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("index 7 is past the end of region"), "{e}");
+    let e = Case::load(path, &["scheme.alpha_rho=-3".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("scheme.alpha_rho = -3: must lie in [0, 10]"),
+        "{e}"
+    );
+}
+
+#[test]
+fn chamber_lattice_anchor_keeps_region_mass_exact() {
+    // At 25 per unit length, cells laid from -3 put a row of particles on x = +-0.5; the
+    // `auto` anchor centres the lattice on the origin instead, so the high region's particle
+    // mass equals its exact mass (a 1 x 1 square of density 1).
+    for res in [25, 50] {
+        let c = Case::load(
+            Path::new("cases/chamber-air-air.toml"),
+            &[format!("resolution.per_unit_length={res}")],
+        )
+        .expect("valid");
+        let lat = sphview::sph::setup::lattice::<glam::DVec2>(&c).expect("lattice");
+        let vol = c.dx() * c.dx();
+        let high: f64 = lat
+            .sites
+            .iter()
+            .filter(|s| s.region == 1 && !s.boundary)
+            .map(|_| 1.0 * vol)
+            .sum();
+        assert!(
+            (high - 1.0).abs() < 1e-9,
+            "res {res}: high-region mass {high}"
+        );
+        let exact = sphview::sph::setup::exact_region_measures(&c);
+        assert!(
+            (exact[1] - 1.0).abs() < 1e-12 && (exact[0] - 24.0).abs() < 1e-12,
+            "{exact:?}"
+        );
+    }
+}
+
+#[test]
+fn auto_anchor_moves_sites_off_region_faces() {
+    // Cell centres from x = 0 at spacing 0.1 put a site on the face at x = 0.55; `auto`
+    // centres the lattice on the origin instead, and `min` keeps the site on the face.
+    let text = std::fs::read_to_string("tests/invalid/exact-one-state.toml").unwrap();
+    let text = text
+        .replace("per_unit_length = 50", "per_unit_length = 10")
+        .replace("box = { min = [-1.0], max = [2.0] }", "box = { min = [-1.0], max = [2.0] }\n[[region]]\nphase = \"air\"\nrho = 0.5\np = 0.5\nbox = { min = [0.55], max = [2.0] }");
+    let c = Case::from_toml(&text, "anchor.toml", &[]).expect("valid");
+    assert_eq!(
+        sphview::sph::setup::resolve_anchor(&c),
+        sphview::case::Anchor::Origin
+    );
+    let c = Case::from_toml(&text, "anchor.toml", &["resolution.anchor=\"min\"".into()]).unwrap();
+    assert_eq!(
+        sphview::sph::setup::resolve_anchor(&c),
+        sphview::case::Anchor::Min
+    );
+    assert!(sphview::validation::exact_reference(&c).is_ok());
+}

@@ -11,4 +11,6 @@ pub mod progress;
 pub mod recording;
 pub mod riemann;
 pub mod sph;
+pub mod tui;
 pub mod validation;
+pub mod worker;

@@ -3,6 +3,61 @@
 //! `dW/dh = (W / h) (2 (r/h)^2 - d)`. Beyond the cut all three are exactly zero, so a pair
 //! term is the same whichever side's support decides that the pair interacts.
 
+/// `2^(j / 64)` for `j = 0..64`, computed at compile time by a Taylor series of
+/// `exp(j ln2 / 64)` (30 terms: exact to the last bit or one off).
+const EXP2_TABLE: [f64; 64] = {
+    let mut t = [0.0; 64];
+    let mut j = 0;
+    while j < 64 {
+        let x = j as f64 * std::f64::consts::LN_2 / 64.0;
+        let (mut sum, mut term, mut n) = (1.0, 1.0, 1);
+        while n < 30 {
+            term = term * x / n as f64;
+            sum += term;
+            n += 1;
+        }
+        t[j] = sum;
+        j += 1;
+    }
+    t
+};
+
+/// `exp(x)` for `x <= 0` (0 below -708), within 1e-15 relative of the exact value:
+/// `x = (64 k + j) ln2 / 64 + r` with `|r| <= ln2 / 128`, a table for `2^(j/64)` and a
+/// degree-5 polynomial for `exp(r)`. Written out (not libm) so the pair loop inlines it with a
+/// short dependency chain; a pure function of `x`, so results stay deterministic.
+#[inline(always)]
+pub fn exp_neg(x: f64) -> f64 {
+    const LN2_64_HI: f64 = 6.931_471_803_691_238_2e-1 / 64.0;
+    const LN2_64_LO: f64 = 1.908_214_929_270_587_7e-10 / 64.0;
+    const INV: f64 = 64.0 * std::f64::consts::LOG2_E;
+    // Round to nearest without a libm call: adding 1.5 * 2^52 pushes the fraction out.
+    const SHIFT: f64 = 6_755_399_441_055_744.0;
+    if x < -708.0 {
+        return 0.0;
+    }
+    let kf = (x * INV + SHIFT) - SHIFT;
+    let r = (x - kf * LN2_64_HI) - kf * LN2_64_LO;
+    let k = kf as i64;
+    let (q, j) = (k.div_euclid(64), k.rem_euclid(64) as usize);
+    let r2 = r * r;
+    // Estrin's scheme: three short chains instead of one long one.
+    let p = (1.0 + r) + r2 * ((0.5 + r * (1.0 / 6.0)) + r2 * ((1.0 / 24.0) + r * (1.0 / 120.0)));
+    f64::from_bits(((q + 1023) as u64) << 52) * (EXP2_TABLE[j] * p)
+}
+
+/// Quantities of one smoothing length that every pair at that `h` reuses.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct AtH {
+    pub h: f64,
+    /// `1 / h^2`.
+    pub inv_h2: f64,
+    /// `(1/(sqrt(pi) h))^d`.
+    pub sigma: f64,
+    /// `(R h)^2`: pairs at or beyond it do not interact.
+    pub r2_cut: f64,
+}
+
 /// The Gaussian kernel with its cut-off radius in units of `h`.
 #[derive(Debug, Clone, Copy)]
 pub struct Gaussian {
@@ -47,7 +102,7 @@ impl Gaussian {
         if q >= self.cutoff {
             return 0.0;
         }
-        self.sigma(h) * (-q * q).exp()
+        self.sigma(h) * exp_neg(-q * q)
     }
 
     /// `F(r, h) = dW/dr`, never positive.
@@ -57,7 +112,7 @@ impl Gaussian {
         if q >= self.cutoff {
             return 0.0;
         }
-        -2.0 * q / h * self.sigma(h) * (-q * q).exp()
+        -2.0 * q / h * self.sigma(h) * exp_neg(-q * q)
     }
 
     /// `W`, `F` and `dW/dh` from one exponential.
@@ -67,12 +122,43 @@ impl Gaussian {
         if q >= self.cutoff {
             return KernelValues::default();
         }
-        let w = self.sigma(h) * (-q * q).exp();
+        let w = self.sigma(h) * exp_neg(-q * q);
         KernelValues {
             w,
             f: -2.0 * q / h * w,
             dwdh: w / h * (2.0 * q * q - self.dim as f64),
         }
+    }
+
+    /// The per-`h` constants for the `*_at` evaluations.
+    #[inline(always)]
+    pub fn at(&self, h: f64) -> AtH {
+        AtH {
+            h,
+            inv_h2: 1.0 / (h * h),
+            sigma: self.sigma(h),
+            r2_cut: (self.cutoff * h) * (self.cutoff * h),
+        }
+    }
+
+    /// `F(r, h)` from `r` and `r^2`, with the constants of `h`.
+    #[inline(always)]
+    pub fn f_at(&self, k: &AtH, r: f64, r2: f64) -> f64 {
+        if r2 >= k.r2_cut {
+            return 0.0;
+        }
+        -2.0 * r * k.inv_h2 * k.sigma * exp_neg(-r2 * k.inv_h2)
+    }
+
+    /// `W` and `dW/dh` from `r^2`, with the constants of `h`.
+    #[inline(always)]
+    pub fn w_dwdh_at(&self, k: &AtH, r2: f64) -> (f64, f64) {
+        if r2 >= k.r2_cut {
+            return (0.0, 0.0);
+        }
+        let q2 = r2 * k.inv_h2;
+        let w = k.sigma * exp_neg(-q2);
+        (w, w / k.h * (2.0 * q2 - self.dim as f64))
     }
 
     /// Support radius for smoothing length `h`.
@@ -133,6 +219,35 @@ mod tests {
         assert!((m0 - (1.0 - (-9.0f64).exp())).abs() < 1e-5, "m0 = {m0}");
         assert!(mx.abs() < 1e-12, "mx = {mx}");
         assert!(my.abs() < 1e-12, "my = {my}");
+    }
+
+    #[test]
+    fn exp_neg_is_within_1e15_of_libm() {
+        let mut worst: f64 = 0.0;
+        for i in 0..=200_000 {
+            let x = -30.0 * i as f64 / 200_000.0;
+            let (a, b) = (exp_neg(x), x.exp());
+            worst = worst.max((a - b).abs() / b);
+        }
+        assert!(worst < 1e-15, "relative error {worst:e}");
+        assert_eq!(exp_neg(0.0), 1.0);
+        assert_eq!(exp_neg(-800.0), 0.0);
+    }
+
+    #[test]
+    fn at_h_forms_equal_the_plain_ones() {
+        for dim in [1, 2] {
+            let k = Gaussian::new(dim, 3.0);
+            let h = 0.37;
+            let a = k.at(h);
+            for &r in &[0.0, 0.1, 0.5, 1.0, 1.1099, 1.2] {
+                let v = k.all(r, h);
+                let (w, dwdh) = k.w_dwdh_at(&a, r * r);
+                assert!((k.f_at(&a, r, r * r) - v.f).abs() <= 1e-14 * v.f.abs());
+                assert!((w - v.w).abs() <= 1e-14 * v.w.abs());
+                assert!((dwdh - v.dwdh).abs() <= 1e-13 * v.dwdh.abs().max(v.w / h));
+            }
+        }
     }
 
     #[test]

@@ -1,6 +1,7 @@
-//! A cell-list neighbour search: cells of side `R h_max`, particles counting-sorted by cell, so
-//! the candidates of a particle are the particles of the 3 (1D) or 3 x 3 (2D) cells around it,
-//! visited in a fixed order (which keeps every sum deterministic).
+//! A cell-list neighbour search: cells of side `R h_max / 2`, particles counting-sorted by cell,
+//! so the candidates of a particle are the particles of the 5 (1D) or 5 x 5 (2D) cells around
+//! it, visited in a fixed order (which keeps every sum deterministic). Half-width cells make
+//! about 30 % fewer candidates than cells of the full support with 3 x 3.
 
 use super::dim::Vector;
 
@@ -20,9 +21,13 @@ pub struct CellGrid {
 }
 
 impl CellGrid {
-    /// Sorts `x` into cells of side at least `cell_size` (larger if the particles spread so far
+    /// Cells span `REACH` cells each way from a particle's own cell.
+    const REACH: usize = 2;
+
+    /// Sorts `x` into cells for a search radius of at least `radius` (cells of `radius / 2`, larger if the particles spread so far
     /// that the grid would have more than `4 N + 64` cells, as a runaway particle can make it).
-    pub fn build<V: Vector>(&mut self, x: &[V], cell_size: f64) {
+    pub fn build<V: Vector>(&mut self, x: &[V], radius: f64) {
+        let cell_size = radius / Self::REACH as f64;
         let d = V::DIM;
         let mut lo = [f64::INFINITY; 2];
         let mut hi = [f64::NEG_INFINITY; 2];
@@ -108,8 +113,8 @@ impl CellGrid {
     #[inline(always)]
     pub fn for_each_candidate<V: Vector>(&self, p: V, mut f: impl FnMut(usize)) {
         let cx = self.coord(p, 0);
-        let x0 = cx.saturating_sub(1);
-        let x1 = (cx + 1).min(self.dims[0] - 1);
+        let x0 = cx.saturating_sub(Self::REACH);
+        let x1 = (cx + Self::REACH).min(self.dims[0] - 1);
         if V::DIM == 1 {
             let s = self.cell_start[x0] as usize;
             let e = self.cell_start[x1 + 1] as usize;
@@ -118,8 +123,8 @@ impl CellGrid {
             }
         } else {
             let cy = self.coord(p, 1);
-            let y0 = cy.saturating_sub(1);
-            let y1 = (cy + 1).min(self.dims[1] - 1);
+            let y0 = cy.saturating_sub(Self::REACH);
+            let y1 = (cy + Self::REACH).min(self.dims[1] - 1);
             for y in y0..=y1 {
                 // The cells of one row are contiguous in `order`.
                 let s = self.cell_start[y * self.dims[0] + x0] as usize;

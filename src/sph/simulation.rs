@@ -6,7 +6,7 @@ use rayon::prelude::*;
 
 use super::dim::Vector;
 use super::eos::StiffenedGas;
-use super::kernel::Gaussian;
+use super::kernel::{AtH, Gaussian};
 use super::neighbours::CellGrid;
 use super::params::{MassFluxField, SchemeParams};
 use super::setup::{Lattice, exact_region_measures, lattice};
@@ -27,7 +27,8 @@ const PARALLEL_CHUNK: usize = 512;
 struct Packed<V> {
     x: V,
     v: V,
-    h: f64,
+    /// Kernel constants at this particle's `h`.
+    k: AtH,
     n: f64,
     rho: f64,
     m: f64,
@@ -345,14 +346,15 @@ impl<V: Vector> Simulation<V> {
         let (grid, x, h, n, kernel) = (&self.grid, &self.x, &self.h, &self.n, self.kernel);
         let body = |i: usize| -> (f64, f64) {
             let hi = h[i];
-            let r2max = kernel.radius(hi).powi(2);
+            let at = kernel.at(hi);
             let (mut sum_w, mut sum_dwdh) = (0.0, 0.0);
-            grid.for_each_candidate(x[i], |j| {
-                let r2 = (x[i] - x[j]).norm2();
-                if r2 < r2max {
-                    let k = kernel.all(r2.sqrt(), hi);
-                    sum_w += k.w;
-                    sum_dwdh += k.dwdh;
+            let xi = x[i];
+            grid.for_each_candidate(xi, |j| {
+                let r2 = (xi - x[j]).norm2();
+                if r2 < at.r2_cut {
+                    let (w, dwdh) = kernel.w_dwdh_at(&at, r2);
+                    sum_w += w;
+                    sum_dwdh += dwdh;
                 }
             });
             (sum_w, grad_h::omega(hi, n[i], V::DIM, sum_dwdh))
@@ -402,7 +404,7 @@ impl<V: Vector> Simulation<V> {
             self.packed.push(Packed {
                 x: self.x[i],
                 v: self.v[i],
-                h,
+                k: self.kernel.at(h),
                 n,
                 rho,
                 m,
@@ -497,7 +499,8 @@ impl<V: Vector> Simulation<V> {
         let body = |i: usize| -> Rates<V> {
             let pi = packed[i];
             let omega_i = omega[i];
-            let cut = kernel.cutoff;
+            // Pressure force (divided by m_i once at the end) and viscous acceleration.
+            let mut force = V::default();
             let mut acc = V::default();
             let mut div = 0.0;
             let mut flux = 0.0;
@@ -512,18 +515,17 @@ impl<V: Vector> Simulation<V> {
                 let pj = &packed[j];
                 let dx = pi.x - pj.x;
                 let r2 = dx.norm2();
-                let rcut = cut * pi.h.max(pj.h);
-                if r2 >= rcut * rcut || r2 == 0.0 {
+                if r2 >= pi.k.r2_cut.max(pj.k.r2_cut) || r2 == 0.0 {
                     return;
                 }
                 pairs += 1;
                 let r = r2.sqrt();
                 let xhat = dx * (1.0 / r);
-                let f_i = kernel.f(r, pi.h);
-                let f_j = kernel.f(r, pj.h);
+                let f_i = kernel.f_at(&pi.k, r, r2);
+                let f_j = kernel.f_at(&pj.k, r, r2);
                 let w = (pi.v - pj.v).dot(xhat);
                 div += density_rate::divergence_term(w, f_i);
-                let mut fx = pressure::force_term(pi.p_term, f_i, pj.p_term, f_j) / pi.m;
+                force += xhat * pressure::force_term(pi.p_term, f_i, pj.p_term, f_j);
                 if w < 0.0 {
                     let fbar = 0.5 * (f_i + f_j);
                     let cbar = 0.5 * (pi.c + pj.c);
@@ -541,7 +543,7 @@ impl<V: Vector> Simulation<V> {
                         if visc_on {
                             let vs = signal::vsig(params.alpha_v, params.beta_v, cbar, w);
                             let (k, q) = viscosity::pair_terms(pj.m, vs, w, rhobar, fbar);
-                            fx += k;
+                            acc += xhat * k;
                             heat += q;
                         }
                         if cond_on {
@@ -550,7 +552,6 @@ impl<V: Vector> Simulation<V> {
                         }
                     }
                 }
-                acc += xhat * fx;
                 vsig_max = vsig_max.max(signal::timestep_signal(pi.c, pj.c, w));
             });
             let d_i = if flux_rho { flux / pi.m } else { flux };
@@ -559,7 +560,7 @@ impl<V: Vector> Simulation<V> {
                 edot += mass_flux::energy_rate(pi.p, pi.m, pi.n, d_i);
             }
             Rates {
-                a: acc,
+                a: force * (1.0 / pi.m) + acc,
                 ndot: density_rate::n_rate(div, omega_i, d_i),
                 edot,
                 vsig_max,

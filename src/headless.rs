@@ -84,7 +84,14 @@ pub struct RunResult {
 /// Per-step observer (a recording, for instance); called after every step.
 pub trait Observer {
     fn on_step(&mut self, sim: &mut AnySimulation, exact: Option<&Exact>);
-    fn on_end(&mut self, _sim: &mut AnySimulation, _status: Status, _message: &str) {}
+    fn on_end(
+        &mut self,
+        _sim: &mut AnySimulation,
+        _exact: Option<&Exact>,
+        _status: Status,
+        _message: &str,
+    ) {
+    }
 }
 
 /// No observer.
@@ -142,7 +149,7 @@ pub fn run(
         (Status::Interrupted, _) => format!("interrupted at t = {:e}", sim.time()),
         _ => "finished".to_string(),
     };
-    observer.on_end(&mut sim, status, &message);
+    observer.on_end(&mut sim, exact.as_ref(), status, &message);
     let snapshot = sim.snapshot();
     let errors = exact
         .as_ref()

@@ -5,7 +5,9 @@
 //! The numerical core (`sph`) knows nothing of threads, terminals or Rerun; `recording` is the
 //! only module that imports `rerun`, `tui` the only one that talks to the terminal.
 
+pub mod bench;
 pub mod case;
+pub mod frames;
 pub mod headless;
 pub mod progress;
 pub mod recording;

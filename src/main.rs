@@ -8,7 +8,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use clap::Parser;
 
 use sphview::case::{Case, CaseError};
+use sphview::frames::{self, RecordObserver};
 use sphview::headless::{self, NoObserver, RunOptions, Status};
+use sphview::recording::{Recorder, RecorderOptions, Sink};
+use sphview::worker;
 
 const EXAMPLES: &str = "\
 Examples:
@@ -44,6 +47,21 @@ struct Cli {
     /// Record to this .rrd file (the TUI records to runs/<case>-<timestamp>.rrd by default).
     #[arg(long, value_name = "FILE")]
     save: Option<PathBuf>,
+    /// Serve the Rerun web viewer and a gRPC server on localhost; prints the URL to open.
+    #[arg(long)]
+    web: bool,
+    /// HTTP port of the web viewer (with --web; 0 picks a free port).
+    #[arg(long, value_name = "PORT", default_value_t = 9090)]
+    web_port: u16,
+    /// Port of the gRPC server behind the web viewer (with --web).
+    #[arg(long, value_name = "PORT", default_value_t = 9876)]
+    grpc_port: u16,
+    /// Stream to a running Rerun viewer, e.g. rerun+http://127.0.0.1:9876/proxy.
+    #[arg(long, value_name = "URL")]
+    connect: Option<String>,
+    /// Start a native Rerun viewer (`rerun` on PATH) and stream to it.
+    #[arg(long)]
+    spawn: bool,
     /// Threads for the solver [default: all cores].
     #[arg(long, value_name = "N")]
     threads: Option<usize>,
@@ -77,12 +95,68 @@ fn main() -> ExitCode {
     }
 }
 
+/// The recording sinks the flags ask for; `default_file` is used when none is named.
+fn sinks(cli: &Cli, default_file: Option<PathBuf>) -> Vec<Sink> {
+    let mut v = Vec::new();
+    if let Some(f) = cli.save.clone().or(default_file) {
+        v.push(Sink::Save(f));
+    }
+    if cli.web {
+        v.push(Sink::Web {
+            web_port: cli.web_port,
+            grpc_port: cli.grpc_port,
+        });
+    }
+    if let Some(url) = &cli.connect {
+        v.push(Sink::Connect(url.clone()));
+    }
+    if cli.spawn {
+        v.push(Sink::Spawn);
+    }
+    v
+}
+
 fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     let case = Case::load(&cli.case, &cli.set)?;
-    if !cli.headless {
-        eprintln!("the terminal UI is not built yet: run with --headless");
-        return Ok(ExitCode::from(2));
+    if cli.headless {
+        return run_headless(&cli, &case);
     }
+    let file = PathBuf::from("runs").join(format!("{}-{}.rrd", case.name, headless::timestamp()));
+    let opts = RecorderOptions {
+        sinks: sinks(&cli, Some(file)),
+        queue_frames: 4,
+    };
+    let worker = worker::spawn(case.clone(), Some(opts))?;
+    let ui = sphview::tui::run(&case, &worker);
+    let summary = worker.finish();
+    report_recordings(
+        &summary.recordings,
+        summary.frames_written,
+        summary.frames_dropped,
+    );
+    if let Some(e) = &summary.error {
+        eprintln!("the last run stopped: {e}");
+    }
+    ui?;
+    Ok(ExitCode::SUCCESS)
+}
+
+fn report_recordings(files: &[PathBuf], written: u64, dropped: u64) {
+    for f in files {
+        println!(
+            "recording: {} ({written} frames, {dropped} dropped)",
+            f.display()
+        );
+    }
+    if let Some(f) = files.first() {
+        println!(
+            "open it with: rerun {}   (pip install rerun-sdk==0.36.3, or cargo install rerun-cli --version 0.36.3)",
+            f.display()
+        );
+    }
+}
+
+fn run_headless(cli: &Cli, case: &Case) -> anyhow::Result<ExitCode> {
     let stop = Arc::new(AtomicBool::new(false));
     {
         let stop = stop.clone();
@@ -91,13 +165,34 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     let out_dir = cli
         .out
         .clone()
-        .unwrap_or_else(|| headless::default_out_dir(&case));
+        .unwrap_or_else(|| headless::default_out_dir(case));
     let opts = RunOptions {
         out_dir: Some(out_dir.clone()),
         progress: !cli.quiet,
         stop: Some(stop),
     };
-    let res = headless::run(&case, &opts, &mut NoObserver)?;
+    let sinks = sinks(cli, None);
+    let res = if sinks.is_empty() {
+        headless::run(case, &opts, &mut NoObserver)?
+    } else {
+        // A headless recording must not lose frames to a full queue: give it room.
+        let ropts = RecorderOptions {
+            sinks,
+            queue_frames: 64,
+        };
+        let probe = sphview::sph::AnySimulation::new(case)?;
+        let info = frames::run_info(
+            &case.name,
+            &probe,
+            case.reference.kind == sphview::case::ReferenceKind::Exact,
+        );
+        drop(probe);
+        let mut obs = RecordObserver::new(Recorder::start(&ropts, &info)?, case);
+        let res = headless::run(case, &opts, &mut obs);
+        let s = obs.recorder.finish()?;
+        report_recordings(&s.files, s.frames_written, s.frames_dropped);
+        res?
+    };
     print!("{}", headless::table(&res.summary));
     println!(
         "  wrote {}/profiles.csv and summary.json",

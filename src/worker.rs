@@ -3,10 +3,25 @@
 //! recording directly (never through the UI). A thin threaded wrapper over the synchronous
 //! core: the core itself stays free of threads.
 
+use std::collections::VecDeque;
 use std::path::PathBuf;
+use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TryRecvError, TrySendError};
+use std::time::{Duration, Instant};
 
 use crate::case::Case;
-use crate::sph::{Drift, SchemeParams};
+use crate::frames;
+use crate::recording::{Level, Recorder, RecorderOptions};
+use crate::sph::{AnySimulation, Drift, SchemeParams};
+use crate::validation::{self, Exact};
+
+/// How often the UI gets a status line and a view.
+const STATUS_EVERY: Duration = Duration::from_millis(100);
+const VIEW_EVERY: Duration = Duration::from_millis(200);
+/// How long an idle (paused or finished) solver thread waits for a command.
+const IDLE_WAIT: Duration = Duration::from_millis(20);
+/// Queue lengths: commands are few; reports are dropped when the UI falls behind.
+const CONTROL_QUEUE: usize = 64;
+const REPORT_QUEUE: usize = 256;
 
 /// A command from the UI. Parameter edits are coalesced: the newest wins.
 #[derive(Debug, Clone)]
@@ -101,8 +116,8 @@ pub struct WorkerSummary {
 
 /// The UI's side of the solver thread.
 pub struct WorkerHandle {
-    control: std::sync::mpsc::SyncSender<Control>,
-    reports: std::sync::mpsc::Receiver<Report>,
+    control: SyncSender<Control>,
+    reports: Receiver<Report>,
     thread: Option<std::thread::JoinHandle<WorkerSummary>>,
 }
 
@@ -131,4 +146,435 @@ impl WorkerHandle {
             None => WorkerSummary::default(),
         }
     }
+}
+
+/// One run: a simulation of one case with one set of start-up parameters.
+struct Run {
+    case: Case,
+    sim: AnySimulation,
+    exact: Option<Exact>,
+    error: Option<String>,
+    finished_reported: bool,
+}
+
+impl Run {
+    fn new(case: Case) -> anyhow::Result<Run> {
+        let exact = validation::exact_reference(&case)?;
+        let sim = AnySimulation::new(&case)?;
+        Ok(Run {
+            case,
+            sim,
+            exact,
+            error: None,
+            finished_reported: false,
+        })
+    }
+}
+
+/// Sliding-window speed of the solver.
+struct Speed {
+    since: Instant,
+    steps: u64,
+    pairs: u64,
+    steps_per_s: f64,
+    pairs_per_s: f64,
+}
+
+impl Speed {
+    fn new() -> Speed {
+        Speed {
+            since: Instant::now(),
+            steps: 0,
+            pairs: 0,
+            steps_per_s: 0.0,
+            pairs_per_s: 0.0,
+        }
+    }
+    fn add(&mut self, pairs: u64) {
+        self.steps += 1;
+        self.pairs += pairs;
+        let dt = self.since.elapsed().as_secs_f64();
+        if dt >= 1.0 {
+            self.steps_per_s = self.steps as f64 / dt;
+            self.pairs_per_s = self.pairs as f64 / dt;
+            *self = Speed {
+                since: Instant::now(),
+                steps: 0,
+                pairs: 0,
+                ..*self
+            };
+        }
+    }
+}
+
+/// Starts the solver thread on a case. The first run and the recorder are set up here, on
+/// the caller's thread, so that a bad case or an unusable sink is reported before any UI opens.
+pub fn spawn(case: Case, recorder: Option<RecorderOptions>) -> anyhow::Result<WorkerHandle> {
+    let run = Run::new(case)?;
+    let recorder = match recorder {
+        Some(opts) => {
+            let info = frames::run_info(&run.case.name, &run.sim, run.exact.is_some());
+            Some(Recorder::start(&opts, &info)?)
+        }
+        None => None,
+    };
+    let (control, control_rx) = std::sync::mpsc::sync_channel(CONTROL_QUEUE);
+    let (report_tx, reports) = std::sync::mpsc::sync_channel(REPORT_QUEUE);
+    let thread = std::thread::Builder::new()
+        .name("sphview-solver".into())
+        .spawn(move || Worker::new(run, recorder, control_rx, report_tx).run())?;
+    Ok(WorkerHandle {
+        control,
+        reports,
+        thread: Some(thread),
+    })
+}
+
+struct Worker {
+    run: Run,
+    recorder: Option<Recorder>,
+    control: Receiver<Control>,
+    reports: SyncSender<Report>,
+    pending: VecDeque<Control>,
+    paused: bool,
+    single_step: bool,
+    speed: Speed,
+    last_frame: Option<(u64, Instant)>,
+    last_status: Instant,
+    last_view: Instant,
+    recordings: Vec<PathBuf>,
+    last_error: Option<String>,
+}
+
+impl Worker {
+    fn new(
+        run: Run,
+        recorder: Option<Recorder>,
+        control: Receiver<Control>,
+        reports: SyncSender<Report>,
+    ) -> Worker {
+        let long_ago = Instant::now() - Duration::from_secs(3600);
+        Worker {
+            run,
+            recorder,
+            control,
+            reports,
+            pending: VecDeque::new(),
+            paused: false,
+            single_step: false,
+            speed: Speed::new(),
+            last_frame: None,
+            last_status: long_ago,
+            last_view: long_ago,
+            recordings: Vec::new(),
+            last_error: None,
+        }
+    }
+
+    fn send(&self, r: Report) {
+        // A UI that falls behind loses reports, never stalls the solver.
+        if let Err(TrySendError::Full(_)) = self.reports.try_send(r) {}
+    }
+
+    fn log(&self, level: Level, msg: String) {
+        if let Some(rec) = &self.recorder {
+            rec.text(
+                self.run.sim.steps(),
+                self.run.sim.time(),
+                level,
+                msg.clone(),
+            );
+        }
+        self.send(Report::Log(msg));
+    }
+
+    /// Reads every waiting command; returns false on Quit. Edits are coalesced: the newest
+    /// parameter set and the newest restart win.
+    fn drain(&mut self) -> bool {
+        let mut params = None;
+        let mut restart = None;
+        loop {
+            let c = match self.pending.pop_front() {
+                Some(c) => c,
+                None => match self.control.try_recv() {
+                    Ok(c) => c,
+                    Err(TryRecvError::Empty) => break,
+                    Err(TryRecvError::Disconnected) => return false,
+                },
+            };
+            match c {
+                Control::SetParams(p) => params = Some(p),
+                Control::Restart(case) => {
+                    restart = Some(case);
+                    params = None;
+                }
+                Control::Pause => self.paused = true,
+                Control::Resume => self.paused = false,
+                Control::Step => {
+                    self.paused = true;
+                    self.single_step = true;
+                }
+                Control::Quit => return false,
+            }
+        }
+        if let Some(case) = restart {
+            self.restart(*case);
+        }
+        if let Some(p) = params {
+            self.set_params(p);
+        }
+        true
+    }
+
+    fn set_params(&mut self, p: SchemeParams) {
+        let old = self.run.sim.params();
+        if old == p {
+            return;
+        }
+        self.run.sim.set_params(p);
+        self.run.case.set_params(&p);
+        let msg = format!(
+            "step {}: parameters from the next step: {}",
+            self.run.sim.steps(),
+            describe_change(&old, &p)
+        );
+        self.log(Level::Info, msg);
+    }
+
+    fn restart(&mut self, case: Case) {
+        let run = match Run::new(case) {
+            Ok(r) => r,
+            Err(e) => {
+                self.log(Level::Error, format!("restart refused: {e:#}"));
+                return;
+            }
+        };
+        self.record_frame(true);
+        self.run = run;
+        self.last_frame = None;
+        self.speed = Speed::new();
+        if let Some(rec) = &mut self.recorder {
+            let info =
+                frames::run_info(&self.run.case.name, &self.run.sim, self.run.exact.is_some());
+            if let Err(e) = rec.next_run(&info) {
+                let msg = format!("recording: could not start a new recording: {e}");
+                self.send(Report::Log(msg));
+            }
+        }
+        let msg = format!(
+            "restarted {} with {} particles ({} per unit length, eta {})",
+            self.run.case.name,
+            self.run.sim.len(),
+            self.run.case.resolution.per_unit_length,
+            self.run.case.kernel.eta
+        );
+        self.log(Level::Info, msg);
+        self.last_status = Instant::now() - STATUS_EVERY;
+        self.last_view = Instant::now() - VIEW_EVERY;
+    }
+
+    fn l1(&self, s: &crate::sph::Snapshot) -> (Option<[f64; 4]>, bool) {
+        match &self.run.exact {
+            Some(ex) => {
+                let (l1, valid) =
+                    frames::l1_errors(s, ex, self.run.case.dx(), self.run.case.validate.scaled);
+                (Some(l1), valid)
+            }
+            None => (None, true),
+        }
+    }
+
+    /// A recording frame when one is due (`force` at the end of a run).
+    fn record_frame(&mut self, force: bool) {
+        let Some(rec) = &self.recorder else { return };
+        let out = &self.run.case.output;
+        let step = self.run.sim.steps();
+        let due = match self.last_frame {
+            None => true,
+            Some((s, at)) => {
+                step > s
+                    && (force
+                        || (step - s >= out.frame_every_steps as u64
+                            && at.elapsed() >= Duration::from_millis(out.frame_every_ms as u64)))
+            }
+        };
+        if !due {
+            return;
+        }
+        let snap = self.run.sim.snapshot();
+        let dx = self.run.case.dx();
+        let frame = frames::particle_frame(&snap, self.run.exact.as_ref(), dx);
+        rec.try_frame(frame);
+        let (l1, _) = self.l1(&snap);
+        rec.metrics(frames::metrics(&self.run.sim, l1, self.speed.steps_per_s));
+        self.last_frame = Some((step, Instant::now()));
+        if self.last_view.elapsed() >= VIEW_EVERY {
+            self.send(Report::View(frames::view(
+                &snap,
+                self.run.exact.as_ref(),
+                dx,
+            )));
+            self.last_view = Instant::now();
+        }
+    }
+
+    fn report(&mut self) {
+        if self.last_view.elapsed() >= VIEW_EVERY {
+            let snap = self.run.sim.snapshot_light();
+            self.send(Report::View(frames::view(
+                &snap,
+                self.run.exact.as_ref(),
+                self.run.case.dx(),
+            )));
+            self.last_view = Instant::now();
+        }
+        if self.last_status.elapsed() < STATUS_EVERY {
+            return;
+        }
+        self.last_status = Instant::now();
+        let sim = &mut self.run.sim;
+        let (l1, exact_valid) = if self.run.exact.is_some() {
+            let snap = sim.snapshot_light();
+            self.l1(&snap)
+        } else {
+            (None, true)
+        };
+        let sim = &self.run.sim;
+        let status = Status {
+            case_name: self.run.case.name.clone(),
+            case_file: self.run.case.source.clone(),
+            dim: sim.dim(),
+            particles: sim.len(),
+            step: sim.steps(),
+            t: sim.time(),
+            t_end: sim.t_end(),
+            dt: sim.dt_next(),
+            steps_per_s: self.speed.steps_per_s,
+            pairs_per_s: self.speed.pairs_per_s,
+            frames_recorded: self.recorder.as_ref().map_or(0, |r| r.frames_written()),
+            frames_dropped: self.recorder.as_ref().map_or(0, |r| r.frames_dropped()),
+            params: sim.params(),
+            eta: self.run.case.kernel.eta,
+            per_unit_length: self.run.case.resolution.per_unit_length,
+            paused: self.paused,
+            finished: sim.finished(),
+            error: self.run.error.clone(),
+            l1,
+            exact_valid,
+            drift: sim.drift(),
+            recording: self.recorder.as_ref().and_then(|r| {
+                r.files()
+                    .last()
+                    .map(|p| p.display().to_string())
+                    .or_else(|| r.web_url())
+            }),
+        };
+        self.send(Report::Status(status));
+    }
+
+    fn run(mut self) -> WorkerSummary {
+        if let Some(rec) = &self.recorder {
+            let files: Vec<String> = rec
+                .files()
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect();
+            let mut where_ = files.join(", ");
+            if let Some(url) = rec.web_url() {
+                where_ = format!("{where_} {url}");
+            }
+            self.send(Report::Log(format!("recording to {}", where_.trim())));
+        }
+        loop {
+            if !self.drain() {
+                break;
+            }
+            let runnable = self.run.error.is_none() && !self.run.sim.finished();
+            if runnable && (!self.paused || self.single_step) {
+                self.single_step = false;
+                match self.run.sim.step() {
+                    Ok(info) => {
+                        self.speed.add(info.pairs);
+                        self.record_frame(false);
+                    }
+                    Err(b) => {
+                        let msg = format!(
+                            "{b}. The run stopped; what was recorded is kept. Change a parameter and restart (r)."
+                        );
+                        self.run.error = Some(b.to_string());
+                        self.last_error = Some(b.to_string());
+                        self.record_frame(true);
+                        self.log(Level::Error, msg);
+                    }
+                }
+            } else {
+                if runnable || self.run.finished_reported {
+                    // Paused, or finished and said so: wait for a command without spinning.
+                } else if self.run.sim.finished() {
+                    self.run.finished_reported = true;
+                    self.record_frame(true);
+                    let msg = format!(
+                        "finished at t = {:.4e} after {} steps: press r to run again",
+                        self.run.sim.time(),
+                        self.run.sim.steps()
+                    );
+                    self.log(Level::Info, msg);
+                }
+                match self.control.recv_timeout(IDLE_WAIT) {
+                    Ok(c) => self.pending.push_back(c),
+                    Err(RecvTimeoutError::Timeout) => {}
+                    Err(RecvTimeoutError::Disconnected) => break,
+                }
+            }
+            self.report();
+        }
+        self.record_frame(true);
+        let mut summary = WorkerSummary {
+            error: self.last_error.clone(),
+            ..Default::default()
+        };
+        if let Some(rec) = self.recorder.take() {
+            match rec.finish() {
+                Ok(s) => {
+                    summary.recordings = s.files;
+                    summary.frames_written = s.frames_written;
+                    summary.frames_dropped = s.frames_dropped;
+                }
+                Err(e) => summary.error = Some(format!("recording: {e}")),
+            }
+        }
+        summary.recordings.extend(self.recordings.drain(..));
+        summary
+    }
+}
+
+/// `alpha_rho 0.5 -> 0.3, ...`: only what changed.
+pub fn describe_change(old: &SchemeParams, new: &SchemeParams) -> String {
+    let mut parts = Vec::new();
+    for (name, a, b) in [
+        ("alpha_rho", old.alpha_rho, new.alpha_rho),
+        ("beta_rho", old.beta_rho, new.beta_rho),
+        ("alpha_v", old.alpha_v, new.alpha_v),
+        ("beta_v", old.beta_v, new.beta_v),
+        ("alpha_e", old.alpha_e, new.alpha_e),
+        ("beta_e", old.beta_e, new.beta_e),
+    ] {
+        if a != b {
+            parts.push(format!("{name} {a} -> {b}"));
+        }
+    }
+    if old.mass_flux_in_energy != new.mass_flux_in_energy {
+        parts.push(format!(
+            "mass_flux_in_energy {} -> {}",
+            old.mass_flux_in_energy, new.mass_flux_in_energy
+        ));
+    }
+    if old.mass_flux_field != new.mass_flux_field {
+        parts.push(format!(
+            "mass_flux_field {} -> {}",
+            old.mass_flux_field.label(),
+            new.mass_flux_field.label()
+        ));
+    }
+    parts.join(", ")
 }

@@ -4,8 +4,8 @@
 //! The summed `n` is a diagnostic beside the evolved one (and the start-up value); `Omega`
 //! uses the evolved `n_i`, as `h_i` follows from it.
 
-/// `Omega_i` from the summed `dW/dh`.
+/// `Omega_i` from the summed `h_i dW_ij/dh_i`.
 #[inline(always)]
-pub fn omega(h_i: f64, n_i: f64, dim: usize, sum_dwdh: f64) -> f64 {
-    1.0 + h_i / (dim as f64 * n_i) * sum_dwdh
+pub fn omega(n_i: f64, dim: usize, sum_h_dwdh: f64) -> f64 {
+    1.0 + sum_h_dwdh / (dim as f64 * n_i)
 }

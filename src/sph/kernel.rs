@@ -150,15 +150,16 @@ impl Gaussian {
         -2.0 * r * k.inv_h2 * k.sigma * exp_neg(-r2 * k.inv_h2)
     }
 
-    /// `W` and `dW/dh` from `r^2`, with the constants of `h`.
+    /// `W` and `h dW/dh` from `r^2`, with the constants of `h` (`h dW/dh` so that a sum over
+    /// pairs needs no division per pair).
     #[inline(always)]
-    pub fn w_dwdh_at(&self, k: &AtH, r2: f64) -> (f64, f64) {
+    pub fn w_h_dwdh_at(&self, k: &AtH, r2: f64) -> (f64, f64) {
         if r2 >= k.r2_cut {
             return (0.0, 0.0);
         }
         let q2 = r2 * k.inv_h2;
         let w = k.sigma * exp_neg(-q2);
-        (w, w / k.h * (2.0 * q2 - self.dim as f64))
+        (w, w * (2.0 * q2 - self.dim as f64))
     }
 
     /// Support radius for smoothing length `h`.
@@ -242,10 +243,10 @@ mod tests {
             let a = k.at(h);
             for &r in &[0.0, 0.1, 0.5, 1.0, 1.1099, 1.2] {
                 let v = k.all(r, h);
-                let (w, dwdh) = k.w_dwdh_at(&a, r * r);
+                let (w, h_dwdh) = k.w_h_dwdh_at(&a, r * r);
                 assert!((k.f_at(&a, r, r * r) - v.f).abs() <= 1e-14 * v.f.abs());
                 assert!((w - v.w).abs() <= 1e-14 * v.w.abs());
-                assert!((dwdh - v.dwdh).abs() <= 1e-13 * v.dwdh.abs().max(v.w / h));
+                assert!((h_dwdh / h - v.dwdh).abs() <= 1e-13 * v.dwdh.abs().max(v.w / h));
             }
         }
     }

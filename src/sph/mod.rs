@@ -107,7 +107,7 @@ pub struct Snapshot {
     pub rho: Vec<f64>,
     /// Evolved number density.
     pub n: Vec<f64>,
-    /// Summed number density `sum_j W(r_ij, h_i)` (a diagnostic).
+    /// Summed number density `sum_j W(r_ij, h_i)` (a diagnostic; empty in a light snapshot).
     pub n_sum: Vec<f64>,
     pub p: Vec<f64>,
     pub e: Vec<f64>,
@@ -161,6 +161,10 @@ impl AnySimulation {
     }
     pub fn snapshot(&mut self) -> Snapshot {
         each!(self, s => s.snapshot())
+    }
+    /// A snapshot without the summed `n` (no neighbour pass).
+    pub fn snapshot_light(&mut self) -> Snapshot {
+        each!(self, s => s.snapshot_with(false))
     }
     pub fn totals(&self) -> Totals {
         each!(self, s => s.totals())

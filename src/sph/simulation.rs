@@ -50,6 +50,17 @@ struct Rates<V> {
     pairs: u32,
 }
 
+/// Per-particle neighbour lists of the last neighbour pass, in slabs of `cap` entries.
+#[derive(Debug, Default)]
+struct NeighbourLists {
+    cap: usize,
+    /// Neighbour indices (the particle itself excluded).
+    j: Vec<u32>,
+    /// `W(r_ij, h_i)` of each listed pair (0 beyond `R h_i`).
+    w: Vec<f64>,
+    count: Vec<u32>,
+}
+
 /// How the time step is chosen.
 #[derive(Debug, Clone, Copy)]
 pub enum DtPolicy {
@@ -108,6 +119,7 @@ pub struct Simulation<V: Vector> {
     perm_phase: Vec<u8>,
     perm_boundary: Vec<bool>,
     grid: CellGrid,
+    lists: NeighbourLists,
     // Clock.
     t: f64,
     step: u64,
@@ -223,6 +235,17 @@ impl<V: Vector> Simulation<V> {
             perm_phase: Vec::with_capacity(np),
             perm_boundary: Vec::with_capacity(np),
             grid: CellGrid::default(),
+            lists: NeighbourLists {
+                // Twice the mean count of a uniform lattice; grown on demand.
+                cap: if dim == 1 {
+                    (4.0 * case.kernel.cutoff * case.kernel.eta).ceil() as usize + 4
+                } else {
+                    (2.0 * std::f64::consts::PI * (case.kernel.cutoff * case.kernel.eta).powi(2))
+                        .ceil() as usize
+                        + 8
+                },
+                ..Default::default()
+            },
             t: 0.0,
             step: 0,
             dt_next: 0.0,
@@ -336,53 +359,87 @@ impl<V: Vector> Simulation<V> {
         }
     }
 
-    /// `n_sum_i = sum_j W(r_ij, h_i)` into `n_sum` at the smoothing lengths in `h` and, when
-    /// asked, the grad-h factor `Omega_i` (from the evolved `n_i`) into `omega`.
+    /// The neighbour pass: `n_sum_i = sum_j W(r_ij, h_i)` into `n_sum` at the smoothing
+    /// lengths in `h`, the grad-h factor `Omega_i` (from the evolved `n_i`) into `omega` when
+    /// asked, and the neighbour lists the pair pass walks (with `W(r_ij, h_i)`, so the pair
+    /// pass evaluates one exponential a pair instead of two, and skips the candidates outside
+    /// the support).
     fn summed_n(&mut self, want_omega: bool) {
-        let cell = self
+        let radius = self
             .kernel
             .radius(self.h.iter().cloned().fold(0.0, f64::max));
-        self.grid.build(&self.x, cell);
-        let (grid, x, h, n, kernel) = (&self.grid, &self.x, &self.h, &self.n, self.kernel);
-        let body = |i: usize| -> (f64, f64) {
-            let hi = h[i];
-            let at = kernel.at(hi);
-            let (mut sum_w, mut sum_dwdh) = (0.0, 0.0);
-            let xi = x[i];
-            grid.for_each_candidate(xi, |j| {
-                let r2 = (xi - x[j]).norm2();
-                if r2 < at.r2_cut {
-                    let (w, dwdh) = kernel.w_dwdh_at(&at, r2);
+        self.grid.build(&self.x, radius);
+        let np = self.x.len();
+        let par = np >= PARALLEL_MIN_PARTICLES;
+        loop {
+            let lists = &mut self.lists;
+            let cap = lists.cap.max(1);
+            lists.j.resize(np * cap, 0);
+            lists.w.resize(np * cap, 0.0);
+            lists.count.resize(np, 0);
+            let (grid, x, h, n, kernel) = (&self.grid, &self.x, &self.h, &self.n, self.kernel);
+            let body = |i: usize, js: &mut [u32], ws: &mut [f64]| -> (f64, f64, u32) {
+                let at = kernel.at(h[i]);
+                let (mut sum_w, mut sum_dwdh, mut c) = (0.0, 0.0, 0usize);
+                let xi = x[i];
+                grid.for_each_candidate(xi, |j| {
+                    let r2 = (xi - x[j]).norm2();
+                    let rc = kernel.cutoff * h[j];
+                    if r2 >= at.r2_cut.max(rc * rc) {
+                        return;
+                    }
+                    let (w, h_dwdh) = kernel.w_h_dwdh_at(&at, r2);
                     sum_w += w;
-                    sum_dwdh += dwdh;
-                }
-            });
-            (sum_w, grad_h::omega(hi, n[i], V::DIM, sum_dwdh))
-        };
-        let par = x.len() >= PARALLEL_MIN_PARTICLES;
-        if want_omega {
+                    sum_dwdh += h_dwdh;
+                    if j != i {
+                        if c < js.len() {
+                            js[c] = j as u32;
+                            ws[c] = w;
+                        }
+                        c += 1;
+                    }
+                });
+                (sum_w, grad_h::omega(n[i], V::DIM, sum_dwdh), c as u32)
+            };
+            let omega = &mut self.omega;
+            let n_sum = &mut self.n_sum;
             if par {
-                self.n_sum
-                    .par_iter_mut()
-                    .zip(self.omega.par_iter_mut())
+                lists
+                    .j
+                    .par_chunks_mut(cap)
+                    .zip(lists.w.par_chunks_mut(cap))
+                    .zip(lists.count.par_iter_mut())
+                    .zip(n_sum.par_iter_mut().zip(omega.par_iter_mut()))
                     .enumerate()
                     .with_min_len(PARALLEL_CHUNK)
-                    .for_each(|(i, (s, w))| (*s, *w) = body(i));
+                    .for_each(|(i, (((js, ws), c), (s, o)))| {
+                        let (sw, om, k) = body(i, js, ws);
+                        *s = sw;
+                        *c = k;
+                        if want_omega {
+                            *o = om;
+                        }
+                    });
             } else {
-                for (i, (s, w)) in self.n_sum.iter_mut().zip(self.omega.iter_mut()).enumerate() {
-                    (*s, *w) = body(i);
+                for i in 0..np {
+                    let (js, ws) = (
+                        &mut lists.j[i * cap..(i + 1) * cap],
+                        &mut lists.w[i * cap..(i + 1) * cap],
+                    );
+                    let (sw, om, k) = body(i, js, ws);
+                    n_sum[i] = sw;
+                    lists.count[i] = k;
+                    if want_omega {
+                        omega[i] = om;
+                    }
                 }
             }
-        } else if par {
-            self.n_sum
-                .par_iter_mut()
-                .enumerate()
-                .with_min_len(PARALLEL_CHUNK)
-                .for_each(|(i, s)| *s = body(i).0);
-        } else {
-            for (i, s) in self.n_sum.iter_mut().enumerate() {
-                *s = body(i).0;
+            let most = lists.count.iter().copied().max().unwrap_or(0) as usize;
+            if most <= cap {
+                break;
             }
+            // A slab overflowed (particles crowded together): grow and do the pass again.
+            lists.cap = most + most / 4 + 4;
         }
     }
 
@@ -456,10 +513,7 @@ impl<V: Vector> Simulation<V> {
                 }
             }
         } else {
-            let cell = self
-                .kernel
-                .radius(self.h.iter().cloned().fold(0.0, f64::max));
-            self.grid.build(&self.x, cell);
+            self.summed_n(false);
         }
         for (p, &omega) in self.packed.iter_mut().zip(&self.omega) {
             p.p_term = pressure::p_term(p.p, omega, p.n);
@@ -490,7 +544,8 @@ impl<V: Vector> Simulation<V> {
     fn pair_pass(&mut self) {
         let params = self.params;
         let kernel = self.kernel;
-        let (grid, packed, omega) = (&self.grid, &self.packed, &self.omega);
+        let (lists, packed, omega) = (&self.lists, &self.packed, &self.omega);
+        let cap = lists.cap;
         let flux_on = params.mass_flux_on();
         let visc_on = params.viscosity_on();
         let cond_on = params.conductivity_on();
@@ -508,20 +563,21 @@ impl<V: Vector> Simulation<V> {
             let mut cond = 0.0;
             let mut vsig_max = 2.0 * pi.c;
             let mut pairs = 0u32;
-            grid.for_each_candidate(pi.x, |j| {
-                if j == i {
-                    return;
-                }
-                let pj = &packed[j];
+            let count = lists.count[i] as usize;
+            let js = &lists.j[i * cap..i * cap + count];
+            let ws = &lists.w[i * cap..i * cap + count];
+            for (&j, &w_i) in js.iter().zip(ws) {
+                let pj = &packed[j as usize];
                 let dx = pi.x - pj.x;
                 let r2 = dx.norm2();
-                if r2 >= pi.k.r2_cut.max(pj.k.r2_cut) || r2 == 0.0 {
-                    return;
+                if r2 == 0.0 {
+                    continue;
                 }
                 pairs += 1;
                 let r = r2.sqrt();
                 let xhat = dx * (1.0 / r);
-                let f_i = kernel.f_at(&pi.k, r, r2);
+                // F = dW/dr = -2 r / h^2 W, from the W the neighbour pass computed.
+                let f_i = -2.0 * r * pi.k.inv_h2 * w_i;
                 let f_j = kernel.f_at(&pj.k, r, r2);
                 let w = (pi.v - pj.v).dot(xhat);
                 div += density_rate::divergence_term(w, f_i);
@@ -553,7 +609,7 @@ impl<V: Vector> Simulation<V> {
                     }
                 }
                 vsig_max = vsig_max.max(signal::timestep_signal(pi.c, pj.c, w));
-            });
+            }
             let d_i = if flux_rho { flux / pi.m } else { flux };
             let mut edot = pressure::energy_rate(pi.p_term, pi.m, div) + heat + cond;
             if flux_in_energy {
@@ -712,11 +768,18 @@ impl<V: Vector> Simulation<V> {
 
     /// Every field, in lattice order, at the current time.
     pub fn snapshot(&mut self) -> Snapshot {
+        self.snapshot_with(true)
+    }
+
+    /// A snapshot; without `n_sum` (which costs a neighbour pass) its `n_sum` is empty.
+    pub fn snapshot_with(&mut self, n_sum: bool) -> Snapshot {
         let (eta, inv_d) = (self.setup.eta, -1.0 / V::DIM as f64);
         for (h, &n) in self.h.iter_mut().zip(&self.n) {
             *h = eta * n.powf(inv_d);
         }
-        self.summed_n(false);
+        if n_sum {
+            self.summed_n(false);
+        }
         let np = self.x.len();
         let mut s = Snapshot {
             dim: V::DIM,
@@ -729,7 +792,7 @@ impl<V: Vector> Simulation<V> {
             v: vec![0.0; if V::DIM > 1 { np } else { 0 }],
             rho: vec![0.0; np],
             n: vec![0.0; np],
-            n_sum: vec![0.0; np],
+            n_sum: vec![0.0; if n_sum { np } else { 0 }],
             p: vec![0.0; np],
             e: vec![0.0; np],
             c: vec![0.0; np],
@@ -752,7 +815,9 @@ impl<V: Vector> Simulation<V> {
             }
             s.rho[k] = rho;
             s.n[k] = self.n[i];
-            s.n_sum[k] = self.n_sum[i];
+            if n_sum {
+                s.n_sum[k] = self.n_sum[i];
+            }
             s.p[k] = p;
             s.e[k] = self.e[i];
             s.c[k] = eos.c2(rho, p).max(0.0).sqrt();

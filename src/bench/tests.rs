@@ -1,0 +1,355 @@
+use super::*;
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!(
+        "sphview-bench-{tag}-{}-{}",
+        std::process::id(),
+        headless::timestamp()
+    ));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn speed_run_example(case: &str, r: i64, l1: [Option<f64>; 3]) -> SpeedRun {
+    SpeedRun {
+        case: case.to_string(),
+        per_unit_length: r,
+        particles: r as usize + 20,
+        steps: 2000,
+        status: "finished".to_string(),
+        wall_s: 0.001 * r as f64,
+        cpu_s: if r == 200 {
+            None
+        } else {
+            Some(0.002 * r as f64)
+        },
+        particle_steps_per_s: 1.5e7,
+        pair_interactions_per_s: 2.5e8,
+        threads: 2,
+        l1_kind: l1[0].map(|_| "absolute"),
+        l1,
+        order: [Some(0.9), None, Some(1.1)],
+    }
+}
+
+/// Splits CSV text into rows of fields (the writer quotes nothing in these tables).
+fn parse_csv(text: &str) -> Vec<Vec<String>> {
+    text.lines()
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect()
+}
+
+#[test]
+fn csv_has_a_header_and_one_parseable_row_per_run() {
+    let runs = [
+        speed_run_example("air-air", 100, [Some(1e-2), Some(2e-2), Some(3e-2)]),
+        speed_run_example("air-air", 200, [Some(5e-3), Some(1e-2), Some(1.5e-2)]),
+        speed_run_example("chamber-air-air", 25, [None, None, None]),
+    ];
+    let mut t = speed_table();
+    for r in &runs {
+        t.push(speed_row(r));
+    }
+    let rows = parse_csv(&t.csv());
+    assert_eq!(rows.len(), 1 + runs.len(), "header + one row per run");
+    let header = &rows[0];
+    assert_eq!(header.len(), t.columns.len());
+    for col in [
+        "case",
+        "per_unit_length",
+        "wall_s",
+        "cpu_s",
+        "l1_rho",
+        "order_rho",
+        "l1_kind",
+    ] {
+        assert!(
+            header.iter().any(|h| h == col),
+            "missing column {col}: {header:?}"
+        );
+    }
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    for (row, run) in rows[1..].iter().zip(&runs) {
+        assert_eq!(row.len(), header.len(), "row {row:?}");
+        assert_eq!(row[col("case")], run.case);
+        assert_eq!(
+            row[col("per_unit_length")].parse::<i64>().unwrap(),
+            run.per_unit_length
+        );
+        let wall: f64 = row[col("wall_s")].parse().unwrap();
+        assert_eq!(wall, run.wall_s, "full precision in the CSV");
+        match run.l1[0] {
+            Some(v) => assert_eq!(row[col("l1_rho")].parse::<f64>().unwrap(), v),
+            None => assert_eq!(row[col("l1_rho")], "", "missing values are empty fields"),
+        }
+        match run.cpu_s {
+            Some(v) => assert_eq!(row[col("cpu_s")].parse::<f64>().unwrap(), v),
+            None => assert_eq!(row[col("cpu_s")], ""),
+        }
+    }
+
+    // The other two tables too.
+    let mut th = threads_table();
+    for k in [1, 2] {
+        th.push(thread_row(&ThreadRow {
+            threads: k,
+            particles: 90_000,
+            steps: 20,
+            walls_s: vec![1.0 / k as f64, 1.1 / k as f64],
+            best_wall_s: 1.0 / k as f64,
+            cpu_s: Some(1.0),
+            pairs: 1_000_000,
+            speedup: k as f64,
+            identical: true,
+        }));
+    }
+    let rows = parse_csv(&th.csv());
+    assert_eq!(rows.len(), 3);
+    assert!(rows.iter().all(|r| r.len() == th.columns.len()), "{rows:?}");
+
+    let mut sz = sizes_table();
+    let size_rows: Vec<SizeRow> = SIZES
+        .iter()
+        .map(|&(target, r)| SizeRow {
+            target,
+            per_unit_length: r,
+            particles: (6 * r * 6 * r) as usize,
+            steps: 10,
+            setup_s: 0.1,
+            wall_s: 1e-6 * target,
+            cpu_s: None,
+            threads: 2,
+            pairs: 40 * 10 * (6 * r * 6 * r) as u64,
+        })
+        .collect();
+    for r in &size_rows {
+        sz.push(size_row(r));
+    }
+    let rows = parse_csv(&sz.csv());
+    assert_eq!(rows.len(), 1 + SIZES.len());
+    assert!(rows.iter().all(|r| r.len() == sz.columns.len()));
+    let (ratio, _, _) = cost_ratio(&size_rows).unwrap();
+    assert!(ratio >= 1.0);
+
+    // The Markdown table has a header, a rule and one line per row.
+    let md = t.markdown();
+    assert_eq!(md.lines().count(), 2 + runs.len());
+    assert!(md.contains("n/a"));
+}
+
+#[test]
+fn csv_quotes_text_with_commas() {
+    assert_eq!(Cell::text("a,b").csv(), "\"a,b\"");
+    assert_eq!(Cell::text("say \"hi\"").csv(), "\"say \"\"hi\"\"\"");
+    assert_eq!(Cell::Missing.csv(), "");
+    assert_eq!(Cell::Missing.display(), "n/a");
+    assert_eq!(Cell::sci(Some(f64::NAN), 3), Cell::Missing);
+}
+
+#[test]
+fn orders_are_log2_ratios_of_successive_errors() {
+    // First order, then second order, then no convergence, then an error that grows.
+    let r = [100, 200, 400, 800, 1600];
+    let e = [Some(8e-2), Some(4e-2), Some(1e-2), Some(1e-2), Some(2e-2)];
+    let o = orders(&r, &e);
+    assert_eq!(o.len(), 5);
+    assert_eq!(o[0], None);
+    let close = |a: Option<f64>, b: f64| (a.unwrap() - b).abs() < 1e-12;
+    assert!(close(o[1], 1.0), "{o:?}");
+    assert!(close(o[2], 2.0), "{o:?}");
+    assert!(close(o[3], 0.0), "{o:?}");
+    assert!(close(o[4], -1.0), "{o:?}");
+    // log2(L1(r) / L1(2r)) on arbitrary numbers.
+    let got = observed_order(400, Some(3.7e-3), 800, Some(2.1e-3)).unwrap();
+    assert!((got - (3.7e-3f64 / 2.1e-3).log2()).abs() < 1e-12);
+    // Missing or non-positive errors give no order.
+    assert_eq!(observed_order(25, None, 50, Some(1.0)), None);
+    assert_eq!(observed_order(25, Some(1.0), 50, Some(0.0)), None);
+    assert_eq!(observed_order(25, Some(1.0), 25, Some(0.5)), None);
+}
+
+#[test]
+fn svg_has_one_line_per_case_and_the_legend() {
+    let series = vec![
+        plot::Series {
+            label: "air-air (absolute L1)".to_string(),
+            points: vec![(0.05, 8e-3, 100), (0.2, 4e-3, 200), (0.9, 2.2e-3, 400)],
+        },
+        plot::Series {
+            label: "liquid-gas (L1 / max rho)".to_string(),
+            points: vec![(0.1, 3e-2, 100), (0.5, 1.6e-2, 200), (2.0, 1e-2, 400)],
+        },
+    ];
+    let svg = plot::speed_vs_error_svg(&series, "test plot").unwrap();
+    let dir = temp_dir("svg");
+    let path = write(&dir, "speed_vs_error.svg", &svg).unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(text.contains("<svg"), "not an SVG");
+    assert!(text.contains("test plot"), "no title");
+    assert!(text.contains("wall time"), "no x label");
+    for (k, s) in series.iter().enumerate() {
+        assert!(text.contains(&s.label), "no legend label {}", s.label);
+        let colour = plot::hex(plot::COLOURS[k]);
+        let lines = text
+            .lines()
+            .filter(|l| (l.contains("<polyline") || l.contains("<path")) && l.contains(&colour))
+            .count();
+        // The data line and the legend's sample line.
+        assert!(
+            lines >= 2,
+            "{} polylines in {colour} for {}",
+            lines,
+            s.label
+        );
+        // One marker per point.
+        let markers = text
+            .lines()
+            .filter(|l| l.contains("<circle") && l.contains(&colour))
+            .count();
+        assert_eq!(markers, s.points.len(), "markers of {}", s.label);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn cpu_time_does_not_decrease_over_a_busy_loop() {
+    let start = cpu::process_seconds().expect("/proc/self/stat readable");
+    let mut last = start;
+    let t0 = Instant::now();
+    let mut x = 1.0f64;
+    // Spin until the clock has advanced at least 5 ticks (or give up after 10 s of wall time).
+    while last - start < 0.05 && t0.elapsed().as_secs_f64() < 10.0 {
+        for i in 0..100_000 {
+            x = (x * 1.000_001 + i as f64).sqrt();
+        }
+        let now = cpu::process_seconds().unwrap();
+        assert!(now >= last, "CPU time went back from {last} to {now}");
+        last = now;
+    }
+    std::hint::black_box(x);
+    assert!(
+        last - start >= 0.05,
+        "CPU time did not advance: {start} -> {last}"
+    );
+}
+
+#[test]
+fn stat_parsing_handles_odd_command_names() {
+    // utime = 250 ticks, stime = 50 ticks; the command name holds spaces and parentheses.
+    let line = "4242 (my (odd) prog) R 1 2 3 4 5 6 7 8 9 10 250 50 0 0 20 0 3 0 100";
+    assert_eq!(cpu::parse_stat(line), Some(3.0));
+    assert_eq!(cpu::parse_stat("garbage"), None);
+    assert_eq!(cpu::elapsed(Some(1.0), None), None);
+}
+
+#[test]
+fn snapshots_compare_bit_for_bit() {
+    let a = Snapshot {
+        dim: 1,
+        x: vec![0.0, 1.0],
+        rho: vec![1.0, 0.125],
+        phase: vec![0, 0],
+        boundary: vec![false, false],
+        ..Snapshot::default()
+    };
+    assert_eq!(first_difference(&a, &a.clone()), None);
+    let mut b = a.clone();
+    b.rho[1] = f64::from_bits(0.125f64.to_bits() + 1);
+    let d = first_difference(&a, &b).expect("one ulp is a difference");
+    assert!(d.contains("rho") && d.contains("particle 1"), "{d}");
+    let mut c = a.clone();
+    c.x[0] = -0.0;
+    assert!(
+        first_difference(&a, &c).is_some(),
+        "-0.0 and 0.0 differ in bits"
+    );
+}
+
+#[test]
+fn flags_parse_and_match_the_defaults() {
+    use clap::Parser;
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        bench: BenchArgs,
+    }
+    let cli = Cli::try_parse_from(["bench"]).unwrap();
+    assert_eq!(cli.bench, BenchArgs::default());
+    let cli =
+        Cli::try_parse_from(["bench", "--ladder", "liquid-gas", "--quick", "--out", "x"]).unwrap();
+    assert_eq!(cli.bench.ladder, Ladder::LiquidGas);
+    assert!(cli.bench.quick);
+    assert_eq!(cli.bench.out, PathBuf::from("x"));
+    let err = Cli::try_parse_from(["bench", "--ladder", "sod"])
+        .err()
+        .expect("rejected");
+    let msg = err.to_string();
+    assert!(msg.contains("sod") && msg.contains("air-air"), "{msg}");
+}
+
+#[test]
+fn user_errors_are_errors_not_panics() {
+    // An output path that is a file.
+    let dir = temp_dir("errors");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("a-file");
+    std::fs::write(&file, b"x").unwrap();
+    let args = BenchArgs {
+        quick: true,
+        out: file.clone(),
+        ..BenchArgs::default()
+    };
+    let e = run(&args).expect_err("a file is not an output directory");
+    assert!(format!("{e:#}").contains("not a directory"), "{e:#}");
+    // A missing cases directory fails before any run, naming the file.
+    let args = BenchArgs {
+        quick: true,
+        out: dir.join("out"),
+        cases: dir.join("no-such-cases"),
+        ..BenchArgs::default()
+    };
+    let e = run(&args).expect_err("no case files");
+    let msg = format!("{e:#}");
+    assert!(
+        msg.contains("air-air.toml") && msg.contains("--cases"),
+        "{msg}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The quick ladder end to end (about a minute): `cargo test --release --lib bench -- --ignored
+/// --nocapture`.
+#[test]
+#[ignore]
+fn quick_bench() {
+    let dir = temp_dir("quick");
+    let args = BenchArgs {
+        quick: true,
+        out: dir.clone(),
+        ..BenchArgs::default()
+    };
+    run(&args).unwrap();
+    for f in [
+        "speed_vs_error.csv",
+        "speed_vs_error.svg",
+        "threads.csv",
+        "sizes.csv",
+        "report.md",
+    ] {
+        let p = dir.join(f);
+        assert!(p.is_file(), "{} missing", p.display());
+    }
+    let csv = std::fs::read_to_string(dir.join("speed_vs_error.csv")).unwrap();
+    // 3 + 3 1D runs and 1 chamber run.
+    assert_eq!(csv.lines().count(), 1 + 7, "{csv}");
+    let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    println!("\n--- report.md ---\n{report}");
+    println!("files in {}", dir.display());
+}
+
+#[test]
+#[ignore]
+fn tmp_full_scaling() {
+    let dir = temp_dir("full-scaling");
+    run(&BenchArgs { threads_scaling: true, size_scaling: true, out: dir, ..BenchArgs::default() }).unwrap();
+}

@@ -1,0 +1,1419 @@
+//! The terminal UI's state and the key -> `Action` mapping.
+//!
+//! House rules: a key becomes an `Action` through the pure function [`action_for`]; only
+//! [`App::update`] changes the state; drawing (`ui.rs`) borrows `&App` read-only. Commands
+//! for the solver thread collect in an outbox that the event loop drains with
+//! [`App::flush_outbox`]. The outbox coalesces: one pending `SetParams` at most (the newest
+//! edit wins), one pending `Restart`, one pending `Pause`/`Resume`, one pending `Step`.
+
+use std::collections::VecDeque;
+use std::path::{Path, PathBuf};
+
+use crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
+
+use crate::case::Case;
+use crate::sph::params::{MassFluxField, SchemeParams};
+use crate::worker::{Control, Report, Status, View};
+
+/// Lines the log keeps.
+pub const LOG_LINES: usize = 200;
+/// Step of a dissipation coefficient (left/right) and its fine step (shift, H/L, </>).
+pub const COEFFICIENT_STEP: f64 = 0.1;
+pub const COEFFICIENT_FINE_STEP: f64 = 0.01;
+/// Step of `kernel.eta` and its fine step.
+pub const ETA_STEP: f64 = 0.05;
+pub const ETA_FINE_STEP: f64 = 0.01;
+/// The range `Case::validate` allows for `kernel.eta`.
+pub const ETA_MIN: f64 = 0.5;
+pub const ETA_MAX: f64 = 3.0;
+/// The range `Case::validate` allows for `resolution.per_unit_length`.
+pub const RESOLUTION_MIN: i64 = 2;
+pub const RESOLUTION_MAX: i64 = 1_000_000;
+/// Longest value one may type.
+pub const INPUT_MAX_CHARS: usize = 24;
+/// Nominal time between two `Action::Tick`s (the event loop sends them).
+pub const TICK_MS: u64 = 50;
+/// How long a notice stays in the message line, in ticks (5 s).
+pub const NOTICE_TICKS: u64 = 100;
+/// After this many ticks without a `Status` while running, the status line says so (3 s).
+pub const STALE_TICKS: u64 = 60;
+
+/// Every key binding, as shown by the help overlay (keys, what they do).
+pub const HELP: &[(&str, &str)] = &[
+    ("Up/Down, k/j", "select a parameter row"),
+    (
+        "Left/Right, h/l, -/+",
+        "change: coef 0.1, eta 0.05, resolution /2 x2",
+    ),
+    (
+        "Shift+Left/Right, H/L, </>",
+        "fine: coef 0.01, eta 0.01, resolution 10%",
+    ),
+    ("Enter", "type a value / toggle / open the case list"),
+    ("  0-9 . e -, Backspace", "while typing: edit the value"),
+    ("  Enter / Esc", "while typing: apply / cancel"),
+    ("space", "pause / resume the solver"),
+    ("s", "single step (then paused)"),
+    ("r", "restart the case with the current parameters"),
+    ("c", "open the case list"),
+    (
+        "  Up/Down, Enter, Esc",
+        "case list: select / load and restart / close",
+    ),
+    ("?", "this help (Esc or ? closes it)"),
+    ("q, Esc, Ctrl-C", "quit"),
+];
+
+/// A row of the parameter panel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Row {
+    AlphaRho,
+    BetaRho,
+    AlphaV,
+    BetaV,
+    AlphaE,
+    BetaE,
+    MassFluxInEnergy,
+    MassFluxField,
+    Resolution,
+    Eta,
+    Case,
+}
+
+impl Row {
+    /// The panel's rows, top to bottom.
+    pub const ALL: [Row; 11] = [
+        Row::AlphaRho,
+        Row::BetaRho,
+        Row::AlphaV,
+        Row::BetaV,
+        Row::AlphaE,
+        Row::BetaE,
+        Row::MassFluxInEnergy,
+        Row::MassFluxField,
+        Row::Resolution,
+        Row::Eta,
+        Row::Case,
+    ];
+
+    /// The label shown in the panel (the case-file key).
+    pub fn name(self) -> &'static str {
+        match self {
+            Row::AlphaRho => "alpha_rho",
+            Row::BetaRho => "beta_rho",
+            Row::AlphaV => "alpha_v",
+            Row::BetaV => "beta_v",
+            Row::AlphaE => "alpha_e",
+            Row::BetaE => "beta_e",
+            Row::MassFluxInEnergy => "mass_flux_in_energy",
+            Row::MassFluxField => "mass_flux_field",
+            Row::Resolution => "resolution",
+            Row::Eta => "eta",
+            Row::Case => "case",
+        }
+    }
+
+    /// Rows whose value can be typed.
+    pub fn is_numeric(self) -> bool {
+        self.is_coefficient() || matches!(self, Row::Resolution | Row::Eta)
+    }
+
+    /// The six dissipation coefficients.
+    pub fn is_coefficient(self) -> bool {
+        matches!(
+            self,
+            Row::AlphaRho | Row::BetaRho | Row::AlphaV | Row::BetaV | Row::AlphaE | Row::BetaE
+        )
+    }
+
+    /// What a value of this row may be, for messages.
+    pub fn allowed(self) -> String {
+        match self {
+            r if r.is_coefficient() => {
+                format!("a number in [0, {}]", SchemeParams::MAX_COEFFICIENT)
+            }
+            Row::Resolution => {
+                format!(
+                    "a whole number of particles per unit length from {RESOLUTION_MIN} to {RESOLUTION_MAX}"
+                )
+            }
+            Row::Eta => format!("a number in [{ETA_MIN}, {ETA_MAX}]"),
+            Row::MassFluxInEnergy => "on or off".to_string(),
+            Row::MassFluxField => "rho or n".to_string(),
+            _ => "a case file under cases/".to_string(),
+        }
+    }
+
+    /// The coefficient this row edits.
+    pub fn coefficient(self, p: &SchemeParams) -> Option<f64> {
+        Some(match self {
+            Row::AlphaRho => p.alpha_rho,
+            Row::BetaRho => p.beta_rho,
+            Row::AlphaV => p.alpha_v,
+            Row::BetaV => p.beta_v,
+            Row::AlphaE => p.alpha_e,
+            Row::BetaE => p.beta_e,
+            _ => return None,
+        })
+    }
+
+    fn coefficient_mut(self, p: &mut SchemeParams) -> Option<&mut f64> {
+        Some(match self {
+            Row::AlphaRho => &mut p.alpha_rho,
+            Row::BetaRho => &mut p.beta_rho,
+            Row::AlphaV => &mut p.alpha_v,
+            Row::BetaV => &mut p.beta_v,
+            Row::AlphaE => &mut p.alpha_e,
+            Row::BetaE => &mut p.beta_e,
+            _ => return None,
+        })
+    }
+}
+
+/// What the UI is doing: exactly one of these at a time.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Mode {
+    /// Selecting rows and changing values.
+    Normal,
+    /// Typing a value for a numeric row.
+    Editing { row: Row, input: String },
+    /// Picking a case file.
+    CaseList {
+        files: Vec<PathBuf>,
+        selected: usize,
+    },
+    /// The help overlay.
+    Help,
+    /// The user asked to quit: the event loop ends.
+    Quit,
+}
+
+/// Everything that can happen to the UI.
+#[derive(Debug, Clone)]
+pub enum Action {
+    /// Previous row (or case file).
+    Up,
+    /// Next row (or case file).
+    Down,
+    /// Lower the selected value (`fine`: the small step).
+    Decrease {
+        fine: bool,
+    },
+    /// Raise the selected value.
+    Increase {
+        fine: bool,
+    },
+    /// Enter: start typing / toggle / open the case list; apply a typed value; load a case.
+    Confirm,
+    /// Esc in a sub-mode: cancel typing, close the case list or help.
+    Cancel,
+    /// A character typed into a value.
+    Input(char),
+    Backspace,
+    TogglePause,
+    Step,
+    Restart,
+    OpenCaseList,
+    ToggleHelp,
+    Quit,
+    /// A message from the solver thread.
+    Report(Report),
+    /// Time passes (about every `TICK_MS`).
+    Tick,
+}
+
+/// The key bindings: a pure function of the key and the mode.
+pub fn action_for(key: KeyEvent, mode: &Mode) -> Option<Action> {
+    if key.kind == KeyEventKind::Release {
+        return None;
+    }
+    let ctrl = key.modifiers.contains(KeyModifiers::CONTROL);
+    if ctrl {
+        return match key.code {
+            KeyCode::Char('c') | KeyCode::Char('C') => Some(Action::Quit),
+            _ => None,
+        };
+    }
+    let shift = key.modifiers.contains(KeyModifiers::SHIFT);
+    match mode {
+        Mode::Normal => Some(match key.code {
+            KeyCode::Up | KeyCode::Char('k') => Action::Up,
+            KeyCode::Down | KeyCode::Char('j') => Action::Down,
+            KeyCode::Left => Action::Decrease { fine: shift },
+            KeyCode::Right => Action::Increase { fine: shift },
+            KeyCode::Char('h') | KeyCode::Char('-') => Action::Decrease { fine: false },
+            KeyCode::Char('l') | KeyCode::Char('+') | KeyCode::Char('=') => {
+                Action::Increase { fine: false }
+            }
+            KeyCode::Char('H') | KeyCode::Char('<') => Action::Decrease { fine: true },
+            KeyCode::Char('L') | KeyCode::Char('>') => Action::Increase { fine: true },
+            KeyCode::Enter => Action::Confirm,
+            KeyCode::Char(' ') => Action::TogglePause,
+            KeyCode::Char('s') => Action::Step,
+            KeyCode::Char('r') => Action::Restart,
+            KeyCode::Char('c') => Action::OpenCaseList,
+            KeyCode::Char('?') => Action::ToggleHelp,
+            KeyCode::Char('q') | KeyCode::Esc => Action::Quit,
+            _ => return None,
+        }),
+        Mode::Editing { .. } => Some(match key.code {
+            KeyCode::Char(c) if c.is_ascii_digit() || ".eE-+".contains(c) => Action::Input(c),
+            KeyCode::Backspace => Action::Backspace,
+            KeyCode::Enter => Action::Confirm,
+            KeyCode::Esc => Action::Cancel,
+            _ => return None,
+        }),
+        Mode::CaseList { .. } => Some(match key.code {
+            KeyCode::Up | KeyCode::Char('k') => Action::Up,
+            KeyCode::Down | KeyCode::Char('j') => Action::Down,
+            KeyCode::Enter => Action::Confirm,
+            KeyCode::Esc | KeyCode::Char('q') | KeyCode::Char('c') => Action::Cancel,
+            _ => return None,
+        }),
+        Mode::Help => Some(match key.code {
+            KeyCode::Char('?') => Action::ToggleHelp,
+            KeyCode::Esc | KeyCode::Char('q') => Action::Cancel,
+            _ => return None,
+        }),
+        Mode::Quit => None,
+    }
+}
+
+/// A line for the message bar.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Notice {
+    pub text: String,
+    pub is_error: bool,
+    /// The tick it was posted at.
+    pub at_tick: u64,
+}
+
+/// The UI's state.
+#[derive(Debug)]
+pub struct App {
+    /// The case as last (re)started, parameters included.
+    case: Case,
+    /// The dissipation parameters as shown (and last sent).
+    params: SchemeParams,
+    selected: usize,
+    mode: Mode,
+    status: Option<Status>,
+    view: Option<View>,
+    log: VecDeque<String>,
+    notice: Option<Notice>,
+    outbox: VecDeque<Control>,
+    /// Whether the user wants the solver paused (synced when the solver's state changes).
+    paused: bool,
+    ticks: u64,
+    last_status_tick: u64,
+    cases_dir: PathBuf,
+}
+
+impl App {
+    /// The UI for a run of `case` (which the solver thread is already running).
+    pub fn new(case: Case) -> App {
+        let cases_dir = default_cases_dir(&case.source);
+        App {
+            params: case.params(),
+            case,
+            selected: 0,
+            mode: Mode::Normal,
+            status: None,
+            view: None,
+            log: VecDeque::new(),
+            notice: None,
+            outbox: VecDeque::new(),
+            paused: false,
+            ticks: 0,
+            last_status_tick: 0,
+            cases_dir,
+        }
+    }
+
+    /// Lists case files under `dir` instead of the `cases/` the current case came from.
+    pub fn with_cases_dir(mut self, dir: impl Into<PathBuf>) -> App {
+        self.cases_dir = dir.into();
+        self
+    }
+
+    pub fn case(&self) -> &Case {
+        &self.case
+    }
+    pub fn params(&self) -> &SchemeParams {
+        &self.params
+    }
+    pub fn selected_row(&self) -> Row {
+        Row::ALL[self.selected.min(Row::ALL.len() - 1)]
+    }
+    pub fn mode(&self) -> &Mode {
+        &self.mode
+    }
+    /// The latest status of the solver (of the current run).
+    pub fn status(&self) -> Option<&Status> {
+        self.status.as_ref()
+    }
+    /// The latest picture of the fields (of the current run).
+    pub fn view(&self) -> Option<&View> {
+        self.view.as_ref()
+    }
+    /// The last `LOG_LINES` lines, oldest first.
+    pub fn log(&self) -> impl DoubleEndedIterator<Item = &str> + ExactSizeIterator {
+        self.log.iter().map(String::as_str)
+    }
+    /// The newest notice, if it is still fresh.
+    pub fn notice(&self) -> Option<&Notice> {
+        self.notice
+            .as_ref()
+            .filter(|n| self.ticks.saturating_sub(n.at_tick) < NOTICE_TICKS)
+    }
+    /// Commands waiting to be sent, oldest first.
+    pub fn outbox(&self) -> impl ExactSizeIterator<Item = &Control> {
+        self.outbox.iter()
+    }
+    pub fn paused(&self) -> bool {
+        self.paused
+    }
+    pub fn should_quit(&self) -> bool {
+        self.mode == Mode::Quit
+    }
+    pub fn ticks(&self) -> u64 {
+        self.ticks
+    }
+    /// Ticks since the last `Status` (or since the start / the last restart).
+    pub fn ticks_since_status(&self) -> u64 {
+        self.ticks.saturating_sub(self.last_status_tick)
+    }
+    pub fn cases_dir(&self) -> &Path {
+        &self.cases_dir
+    }
+
+    /// Sends queued commands in order with `send` (false: the queue is full); stops at the
+    /// first refusal and keeps it and the rest for the next call. Returns how many went.
+    pub fn flush_outbox(&mut self, mut send: impl FnMut(Control) -> bool) -> usize {
+        let mut sent = 0;
+        while let Some(c) = self.outbox.front() {
+            if !send(c.clone()) {
+                break;
+            }
+            self.outbox.pop_front();
+            sent += 1;
+        }
+        sent
+    }
+
+    /// The only place the state changes.
+    pub fn update(&mut self, action: Action) {
+        match action {
+            Action::Report(r) => return self.on_report(r),
+            Action::Tick => {
+                self.ticks += 1;
+                return;
+            }
+            Action::Quit => {
+                self.mode = Mode::Quit;
+                self.push(Control::Quit);
+                return;
+            }
+            _ => {}
+        }
+        match std::mem::replace(&mut self.mode, Mode::Normal) {
+            Mode::Normal => self.update_normal(action),
+            Mode::Editing { row, input } => self.update_editing(row, input, action),
+            Mode::CaseList { files, selected } => self.update_case_list(files, selected, action),
+            Mode::Help => {
+                if !matches!(action, Action::ToggleHelp | Action::Cancel) {
+                    self.mode = Mode::Help;
+                }
+            }
+            Mode::Quit => self.mode = Mode::Quit,
+        }
+    }
+
+    fn update_normal(&mut self, action: Action) {
+        let n = Row::ALL.len();
+        let row = self.selected_row();
+        match action {
+            Action::Up => self.selected = (self.selected + n - 1) % n,
+            Action::Down => self.selected = (self.selected + 1) % n,
+            Action::Decrease { fine } => self.adjust(row, -1, fine),
+            Action::Increase { fine } => self.adjust(row, 1, fine),
+            Action::Confirm => match row {
+                r if r.is_numeric() => {
+                    self.mode = Mode::Editing {
+                        row: r,
+                        input: String::new(),
+                    };
+                }
+                Row::MassFluxInEnergy | Row::MassFluxField => self.adjust(row, 1, false),
+                _ => self.open_case_list(),
+            },
+            Action::TogglePause => {
+                self.paused = !self.paused;
+                self.push(if self.paused {
+                    Control::Pause
+                } else {
+                    Control::Resume
+                });
+                self.info(if self.paused { "pause" } else { "resume" });
+            }
+            Action::Step => {
+                self.paused = true;
+                self.push(Control::Step);
+            }
+            Action::Restart => {
+                let case = self.case.clone();
+                self.restart_with(case, "restart");
+            }
+            Action::OpenCaseList => self.open_case_list(),
+            Action::ToggleHelp => self.mode = Mode::Help,
+            Action::Cancel
+            | Action::Input(_)
+            | Action::Backspace
+            | Action::Quit
+            | Action::Report(_)
+            | Action::Tick => {}
+        }
+    }
+
+    fn update_editing(&mut self, row: Row, mut input: String, action: Action) {
+        match action {
+            Action::Input(c) => {
+                if input.chars().count() < INPUT_MAX_CHARS {
+                    input.push(c);
+                }
+                self.mode = Mode::Editing { row, input };
+            }
+            Action::Backspace => {
+                input.pop();
+                self.mode = Mode::Editing { row, input };
+            }
+            Action::Confirm => self.apply_typed(row, &input),
+            Action::Cancel => self.info(format!("{}: edit cancelled", row.name())),
+            _ => self.mode = Mode::Editing { row, input },
+        }
+    }
+
+    fn update_case_list(&mut self, files: Vec<PathBuf>, selected: usize, action: Action) {
+        let n = files.len().max(1);
+        match action {
+            Action::Up => {
+                self.mode = Mode::CaseList {
+                    selected: (selected + n - 1) % n,
+                    files,
+                }
+            }
+            Action::Down => {
+                self.mode = Mode::CaseList {
+                    selected: (selected + 1) % n,
+                    files,
+                }
+            }
+            Action::Confirm => {
+                let Some(path) = files.get(selected).cloned() else {
+                    return;
+                };
+                match Case::load(&path, &[]) {
+                    Ok(case) => {
+                        self.params = case.params();
+                        let what = format!("load {}", path.display());
+                        self.restart_with(case, &what);
+                    }
+                    Err(e) => {
+                        self.error(format!("cannot load: {e}"));
+                        self.mode = Mode::CaseList { files, selected };
+                    }
+                }
+            }
+            Action::Cancel => {}
+            _ => self.mode = Mode::CaseList { files, selected },
+        }
+    }
+
+    fn on_report(&mut self, report: Report) {
+        match report {
+            Report::Status(s) => {
+                // Follow the solver when its own state changes (a step ends in a pause, a
+                // restart resumes); otherwise keep what the user last asked for.
+                if self
+                    .status
+                    .as_ref()
+                    .is_none_or(|prev| prev.paused != s.paused)
+                {
+                    self.paused = s.paused;
+                }
+                self.status = Some(s);
+                self.last_status_tick = self.ticks;
+            }
+            Report::View(v) => self.view = Some(v),
+            Report::Log(line) => self.push_log(line),
+        }
+    }
+
+    /// Left/right on a row.
+    fn adjust(&mut self, row: Row, dir: i32, fine: bool) {
+        let d = f64::from(dir);
+        match row {
+            r if r.is_coefficient() => {
+                let step = if fine {
+                    COEFFICIENT_FINE_STEP
+                } else {
+                    COEFFICIENT_STEP
+                };
+                let old = r.coefficient(&self.params).unwrap_or(0.0);
+                let new = snap(old + d * step).clamp(0.0, SchemeParams::MAX_COEFFICIENT);
+                if new == old {
+                    self.info(format!(
+                        "{} is at its {} ({})",
+                        r.name(),
+                        if dir < 0 { "minimum" } else { "maximum" },
+                        r.allowed()
+                    ));
+                } else {
+                    self.set_coefficient(r, new);
+                }
+            }
+            Row::MassFluxInEnergy => {
+                self.params.mass_flux_in_energy = !self.params.mass_flux_in_energy;
+                self.send_params();
+            }
+            Row::MassFluxField => {
+                self.params.mass_flux_field = match self.params.mass_flux_field {
+                    MassFluxField::Rho => MassFluxField::N,
+                    MassFluxField::N => MassFluxField::Rho,
+                };
+                self.send_params();
+            }
+            Row::Resolution => {
+                let old = self.case.resolution.per_unit_length;
+                let new = if fine {
+                    old.saturating_add(i64::from(dir) * (old / 10).max(1))
+                } else if dir > 0 {
+                    old.saturating_mul(2)
+                } else {
+                    old / 2
+                }
+                .max(RESOLUTION_MIN);
+                if new == old {
+                    self.info(format!("resolution is at its minimum {RESOLUTION_MIN}"));
+                } else {
+                    self.set_resolution(new);
+                }
+            }
+            Row::Eta => {
+                let step = if fine { ETA_FINE_STEP } else { ETA_STEP };
+                let old = self.case.kernel.eta;
+                let new = snap(old + d * step).clamp(ETA_MIN, ETA_MAX);
+                if new == old {
+                    self.info(format!(
+                        "eta is at its {} ({})",
+                        if dir < 0 { "minimum" } else { "maximum" },
+                        Row::Eta.allowed()
+                    ));
+                } else {
+                    self.set_eta(new);
+                }
+            }
+            _ => self.open_case_list(),
+        }
+    }
+
+    /// Enter after typing a value.
+    fn apply_typed(&mut self, row: Row, input: &str) {
+        let text = input.trim();
+        let value = match text.parse::<f64>() {
+            Ok(v) if v.is_finite() => v,
+            _ => {
+                return self.error(format!(
+                    "{}: {text:?} is not a number; allowed: {}",
+                    row.name(),
+                    row.allowed()
+                ));
+            }
+        };
+        match row {
+            r if r.is_coefficient() => {
+                if (0.0..=SchemeParams::MAX_COEFFICIENT).contains(&value) {
+                    self.set_coefficient(r, value);
+                } else {
+                    self.error(format!(
+                        "{} = {text} refused; allowed: {}",
+                        r.name(),
+                        r.allowed()
+                    ));
+                }
+            }
+            Row::Resolution => {
+                if value.fract() == 0.0
+                    && (RESOLUTION_MIN as f64..=RESOLUTION_MAX as f64).contains(&value)
+                {
+                    self.set_resolution(value as i64);
+                } else {
+                    self.error(format!(
+                        "resolution = {text} refused; allowed: {}",
+                        row.allowed()
+                    ));
+                }
+            }
+            Row::Eta => {
+                if (ETA_MIN..=ETA_MAX).contains(&value) {
+                    self.set_eta(value);
+                } else {
+                    self.error(format!("eta = {text} refused; allowed: {}", row.allowed()));
+                }
+            }
+            _ => {}
+        }
+    }
+
+    fn set_coefficient(&mut self, row: Row, v: f64) {
+        if let Some(c) = row.coefficient_mut(&mut self.params) {
+            *c = v;
+        }
+        self.send_params();
+    }
+
+    fn send_params(&mut self) {
+        self.push(Control::SetParams(self.params));
+        self.info(format!("set {}", self.params.label()));
+    }
+
+    fn set_resolution(&mut self, per_unit_length: i64) {
+        let mut case = self.case.clone();
+        case.resolution.per_unit_length = per_unit_length;
+        self.restart_with(case, &format!("resolution {per_unit_length}"));
+    }
+
+    fn set_eta(&mut self, eta: f64) {
+        let mut case = self.case.clone();
+        case.kernel.eta = eta;
+        self.restart_with(case, &format!("eta {eta}"));
+    }
+
+    /// Restarts with `case` and the current parameters, if the case is valid.
+    fn restart_with(&mut self, mut case: Case, what: &str) {
+        case.set_params(&self.params);
+        if let Err(e) = case.validate() {
+            return self.error(format!("{what} refused: {e}"));
+        }
+        self.case = case;
+        self.push(Control::Restart(Box::new(self.case.clone())));
+        // What the old run reported no longer applies.
+        self.status = None;
+        self.view = None;
+        self.last_status_tick = self.ticks;
+        self.info(format!(
+            "{what}: restarting {} ({}D, {} per unit length, eta {})",
+            self.case.name,
+            self.case.dim,
+            self.case.resolution.per_unit_length,
+            self.case.kernel.eta
+        ));
+    }
+
+    fn open_case_list(&mut self) {
+        let files = case_files(&self.cases_dir);
+        if files.is_empty() {
+            return self.error(format!(
+                "no *.toml case files under {}",
+                self.cases_dir.display()
+            ));
+        }
+        let selected = files
+            .iter()
+            .position(|f| same_file(f, &self.case.source))
+            .unwrap_or(0);
+        self.mode = Mode::CaseList { files, selected };
+    }
+
+    /// Queues a command, coalescing with what is already waiting.
+    fn push(&mut self, c: Control) {
+        match &c {
+            Control::SetParams(_) => self.outbox.retain(|o| !matches!(o, Control::SetParams(_))),
+            // The restart carries the current parameters and starts a fresh run.
+            Control::Restart(_) => self.outbox.retain(|o| {
+                !matches!(
+                    o,
+                    Control::Restart(_) | Control::SetParams(_) | Control::Step
+                )
+            }),
+            Control::Pause | Control::Resume => self
+                .outbox
+                .retain(|o| !matches!(o, Control::Pause | Control::Resume)),
+            Control::Step => {
+                if self.outbox.iter().any(|o| matches!(o, Control::Step)) {
+                    return;
+                }
+            }
+            Control::Quit => {}
+        }
+        self.outbox.push_back(c);
+    }
+
+    fn push_log(&mut self, line: String) {
+        while self.log.len() >= LOG_LINES {
+            self.log.pop_front();
+        }
+        self.log.push_back(line);
+    }
+
+    fn info(&mut self, text: impl Into<String>) {
+        self.notify(text.into(), false);
+    }
+
+    fn error(&mut self, text: impl Into<String>) {
+        self.notify(text.into(), true);
+    }
+
+    fn notify(&mut self, text: String, is_error: bool) {
+        self.push_log(if is_error {
+            format!("error: {text}")
+        } else {
+            text.clone()
+        });
+        self.notice = Some(Notice {
+            text,
+            is_error,
+            at_tick: self.ticks,
+        });
+    }
+}
+
+/// Rounds away the float noise of repeated steps (0.7 + 0.1 -> 0.8, not 0.7999999999999999).
+fn snap(v: f64) -> f64 {
+    (v * 1e9).round() / 1e9
+}
+
+/// The `cases` folder a case file lives in (`cases/hard/x.toml` -> `cases`), else `./cases`.
+fn default_cases_dir(source: &Path) -> PathBuf {
+    source
+        .ancestors()
+        .skip(1)
+        .find(|a| a.file_name().is_some_and(|n| n == "cases"))
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from("cases"))
+}
+
+/// `*.toml` under `dir`, recursively, sorted.
+pub fn case_files(dir: &Path) -> Vec<PathBuf> {
+    fn walk(dir: &Path, depth: usize, out: &mut Vec<PathBuf>) {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            return;
+        };
+        for entry in entries.flatten() {
+            let path = entry.path();
+            let Ok(kind) = entry.file_type() else {
+                continue;
+            };
+            if kind.is_dir() && depth < 8 {
+                walk(&path, depth + 1, out);
+            } else if kind.is_file() && path.extension().is_some_and(|e| e == "toml") {
+                out.push(path);
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(dir, 0, &mut out);
+    out.sort();
+    out
+}
+
+fn same_file(a: &Path, b: &Path) -> bool {
+    a == b
+        || match (a.canonicalize(), b.canonicalize()) {
+            (Ok(x), Ok(y)) => x == y,
+            _ => false,
+        }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn case_path(name: &str) -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("cases")
+            .join(name)
+    }
+
+    fn load(name: &str) -> Case {
+        Case::load(&case_path(name), &[]).expect("case loads")
+    }
+
+    fn air() -> App {
+        App::new(load("air-air.toml"))
+    }
+
+    fn key(app: &mut App, code: KeyCode, modifiers: KeyModifiers) {
+        if let Some(a) = action_for(KeyEvent::new(code, modifiers), app.mode()) {
+            app.update(a);
+        }
+    }
+
+    fn press(app: &mut App, code: KeyCode) {
+        key(app, code, KeyModifiers::NONE);
+    }
+
+    fn type_str(app: &mut App, s: &str) {
+        for c in s.chars() {
+            press(app, KeyCode::Char(c));
+        }
+    }
+
+    fn select(app: &mut App, row: Row) {
+        for _ in 0..Row::ALL.len() {
+            if app.selected_row() == row {
+                return;
+            }
+            press(app, KeyCode::Down);
+        }
+        panic!("row {row:?} not reachable");
+    }
+
+    fn outbox(app: &App) -> Vec<Control> {
+        app.outbox().cloned().collect()
+    }
+
+    fn last_log(app: &App) -> String {
+        app.log().last().unwrap_or_default().to_string()
+    }
+
+    fn the_restart(app: &App) -> Case {
+        let mut restarts = app.outbox().filter_map(|c| match c {
+            Control::Restart(c) => Some((**c).clone()),
+            _ => None,
+        });
+        let c = restarts.next().expect("a Restart in the outbox");
+        assert!(restarts.next().is_none(), "one Restart only");
+        c
+    }
+
+    fn the_set_params(app: &App) -> SchemeParams {
+        let sets: Vec<SchemeParams> = app
+            .outbox()
+            .filter_map(|c| match c {
+                Control::SetParams(p) => Some(*p),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(
+            sets.len(),
+            1,
+            "exactly one pending SetParams: {:?}",
+            outbox(app)
+        );
+        sets[0]
+    }
+
+    #[test]
+    fn right_on_alpha_rho_raises_it_and_sends_set_params() {
+        let mut app = air();
+        assert_eq!(app.selected_row(), Row::AlphaRho);
+        assert_eq!(app.params().alpha_rho, 0.5);
+        press(&mut app, KeyCode::Right);
+        assert_eq!(app.params().alpha_rho, 0.6);
+        assert_eq!(the_set_params(&app).alpha_rho, 0.6);
+        // 'l' and '+' do the same, '-' and 'h' go back.
+        press(&mut app, KeyCode::Char('l'));
+        press(&mut app, KeyCode::Char('+'));
+        assert_eq!(app.params().alpha_rho, 0.8);
+        press(&mut app, KeyCode::Char('-'));
+        press(&mut app, KeyCode::Char('h'));
+        press(&mut app, KeyCode::Left);
+        assert_eq!(app.params().alpha_rho, 0.5);
+        // The edits coalesced into one SetParams holding the newest value.
+        assert_eq!(the_set_params(&app).alpha_rho, 0.5);
+    }
+
+    #[test]
+    fn fine_steps_with_shift_and_upper_case() {
+        let mut app = air();
+        key(&mut app, KeyCode::Right, KeyModifiers::SHIFT);
+        assert_eq!(app.params().alpha_rho, 0.51);
+        press(&mut app, KeyCode::Char('L'));
+        press(&mut app, KeyCode::Char('>'));
+        assert_eq!(app.params().alpha_rho, 0.53);
+        press(&mut app, KeyCode::Char('H'));
+        press(&mut app, KeyCode::Char('<'));
+        key(&mut app, KeyCode::Left, KeyModifiers::SHIFT);
+        assert_eq!(app.params().alpha_rho, 0.5);
+    }
+
+    #[test]
+    fn coefficients_clamp_at_zero_and_max() {
+        let mut app = air();
+        for _ in 0..8 {
+            press(&mut app, KeyCode::Left);
+            assert!(app.params().alpha_rho >= 0.0);
+        }
+        assert_eq!(app.params().alpha_rho, 0.0);
+        assert_eq!(the_set_params(&app).alpha_rho, 0.0);
+        assert!(last_log(&app).contains("minimum"), "{}", last_log(&app));
+
+        press(&mut app, KeyCode::Enter);
+        type_str(&mut app, "9.95");
+        press(&mut app, KeyCode::Enter);
+        assert_eq!(app.params().alpha_rho, 9.95);
+        press(&mut app, KeyCode::Right);
+        assert_eq!(app.params().alpha_rho, SchemeParams::MAX_COEFFICIENT);
+        press(&mut app, KeyCode::Right);
+        assert_eq!(app.params().alpha_rho, SchemeParams::MAX_COEFFICIENT);
+        assert_eq!(
+            the_set_params(&app).alpha_rho,
+            SchemeParams::MAX_COEFFICIENT
+        );
+        assert!(last_log(&app).contains("maximum"));
+    }
+
+    #[test]
+    fn every_coefficient_row_edits_its_own_field() {
+        let mut app = air();
+        let before = *app.params();
+        for row in Row::ALL.into_iter().filter(|r| r.is_coefficient()) {
+            select(&mut app, row);
+            press(&mut app, KeyCode::Enter);
+            type_str(&mut app, "0.25");
+            press(&mut app, KeyCode::Enter);
+            assert_eq!(row.coefficient(app.params()), Some(0.25), "{row:?}");
+        }
+        let p = the_set_params(&app);
+        assert_eq!(
+            [
+                p.alpha_rho,
+                p.beta_rho,
+                p.alpha_v,
+                p.beta_v,
+                p.alpha_e,
+                p.beta_e
+            ],
+            [0.25; 6]
+        );
+        assert_eq!(p.mass_flux_in_energy, before.mass_flux_in_energy);
+    }
+
+    #[test]
+    fn typing_a_value_sets_it() {
+        let mut app = air();
+        press(&mut app, KeyCode::Enter);
+        assert!(matches!(
+            app.mode(),
+            Mode::Editing {
+                row: Row::AlphaRho,
+                ..
+            }
+        ));
+        type_str(&mut app, "0.255");
+        press(&mut app, KeyCode::Backspace);
+        assert_eq!(
+            app.mode(),
+            &Mode::Editing {
+                row: Row::AlphaRho,
+                input: "0.25".into()
+            }
+        );
+        press(&mut app, KeyCode::Enter);
+        assert_eq!(app.mode(), &Mode::Normal);
+        assert_eq!(app.params().alpha_rho, 0.25);
+        assert_eq!(the_set_params(&app).alpha_rho, 0.25);
+        // Exponents are fine too.
+        press(&mut app, KeyCode::Enter);
+        type_str(&mut app, "2.5e-1");
+        press(&mut app, KeyCode::Enter);
+        assert_eq!(app.params().alpha_rho, 0.25);
+    }
+
+    #[test]
+    fn typing_garbage_changes_nothing_and_names_the_range() {
+        let mut app = air();
+        let before = *app.params();
+        press(&mut app, KeyCode::Enter);
+        type_str(&mut app, "abc");
+        press(&mut app, KeyCode::Enter);
+        assert_eq!(app.mode(), &Mode::Normal);
+        assert_eq!(*app.params(), before);
+        assert_eq!(app.outbox().len(), 0);
+        let msg = last_log(&app);
+        assert!(msg.contains("[0, 10]"), "{msg}");
+        assert!(app.notice().is_some_and(|n| n.is_error));
+
+        for bad in ["1e", "-0.5", "11", "--1", "."] {
+            press(&mut app, KeyCode::Enter);
+            type_str(&mut app, bad);
+            press(&mut app, KeyCode::Enter);
+            assert_eq!(*app.params(), before, "{bad}");
+            assert!(
+                last_log(&app).contains("[0, 10]"),
+                "{bad}: {}",
+                last_log(&app)
+            );
+        }
+        assert_eq!(app.outbox().len(), 0);
+    }
+
+    #[test]
+    fn escape_cancels_typing() {
+        let mut app = air();
+        press(&mut app, KeyCode::Enter);
+        type_str(&mut app, "0.9");
+        press(&mut app, KeyCode::Esc);
+        assert_eq!(app.mode(), &Mode::Normal);
+        assert_eq!(app.params().alpha_rho, 0.5);
+        assert_eq!(app.outbox().len(), 0);
+        assert!(!app.should_quit());
+    }
+
+    #[test]
+    fn resolution_doubles_and_halves_with_a_restart() {
+        let mut app = air();
+        press(&mut app, KeyCode::Right); // alpha_rho 0.6: the restart must keep it
+        select(&mut app, Row::Resolution);
+        press(&mut app, KeyCode::Right);
+        let c = the_restart(&app);
+        assert_eq!(c.resolution.per_unit_length, 800);
+        assert_eq!(c.params().alpha_rho, 0.6);
+        assert_eq!(app.case().resolution.per_unit_length, 800);
+        // The restart subsumed the pending SetParams.
+        assert!(!app.outbox().any(|c| matches!(c, Control::SetParams(_))));
+        press(&mut app, KeyCode::Left);
+        press(&mut app, KeyCode::Left);
+        assert_eq!(the_restart(&app).resolution.per_unit_length, 200);
+    }
+
+    #[test]
+    fn resolution_clamps_at_two() {
+        let mut app = air();
+        select(&mut app, Row::Resolution);
+        press(&mut app, KeyCode::Enter);
+        type_str(&mut app, "3");
+        press(&mut app, KeyCode::Enter);
+        assert_eq!(the_restart(&app).resolution.per_unit_length, 3);
+        app.flush_outbox(|_| true);
+        press(&mut app, KeyCode::Left);
+        assert_eq!(the_restart(&app).resolution.per_unit_length, 2);
+        app.flush_outbox(|_| true);
+        press(&mut app, KeyCode::Left);
+        assert_eq!(app.outbox().len(), 0);
+        assert_eq!(app.case().resolution.per_unit_length, 2);
+        // Typed values outside the range or not whole are refused.
+        for bad in ["1", "2.5", "2000000"] {
+            press(&mut app, KeyCode::Enter);
+            type_str(&mut app, bad);
+            press(&mut app, KeyCode::Enter);
+            assert_eq!(app.outbox().len(), 0, "{bad}");
+            assert!(
+                last_log(&app).contains("from 2 to 1000000"),
+                "{}",
+                last_log(&app)
+            );
+        }
+    }
+
+    #[test]
+    fn a_resolution_the_case_refuses_does_not_restart() {
+        let mut app = App::new(load("chamber-air-air.toml"));
+        select(&mut app, Row::Resolution);
+        press(&mut app, KeyCode::Enter);
+        type_str(&mut app, "5000");
+        press(&mut app, KeyCode::Enter);
+        assert_eq!(app.outbox().len(), 0);
+        assert_eq!(app.case().resolution.per_unit_length, 50);
+        let msg = last_log(&app);
+        assert!(msg.contains("resolution.per_unit_length"), "{msg}");
+        assert!(msg.contains("particles"), "{msg}");
+    }
+
+    #[test]
+    fn eta_steps_clamps_and_refuses_out_of_range() {
+        let mut app = air();
+        select(&mut app, Row::Eta);
+        press(&mut app, KeyCode::Right);
+        let c = the_restart(&app);
+        assert_eq!(c.kernel.eta, 1.25);
+        assert_eq!(app.case().kernel.eta, 1.25);
+        app.flush_outbox(|_| true);
+
+        press(&mut app, KeyCode::Enter);
+        type_str(&mut app, "3.5");
+        press(&mut app, KeyCode::Enter);
+        assert_eq!(app.outbox().len(), 0);
+        assert_eq!(app.case().kernel.eta, 1.25);
+        assert!(last_log(&app).contains("[0.5, 3]"), "{}", last_log(&app));
+
+        press(&mut app, KeyCode::Enter);
+        type_str(&mut app, "2.98");
+        press(&mut app, KeyCode::Enter);
+        assert_eq!(the_restart(&app).kernel.eta, 2.98);
+        app.flush_outbox(|_| true);
+        press(&mut app, KeyCode::Right);
+        assert_eq!(the_restart(&app).kernel.eta, 3.0);
+        app.flush_outbox(|_| true);
+        press(&mut app, KeyCode::Right);
+        assert_eq!(app.outbox().len(), 0);
+        assert_eq!(app.case().kernel.eta, 3.0);
+    }
+
+    #[test]
+    fn toggles_flip_and_send() {
+        let mut app = air();
+        select(&mut app, Row::MassFluxInEnergy);
+        press(&mut app, KeyCode::Enter);
+        assert!(app.params().mass_flux_in_energy);
+        assert!(the_set_params(&app).mass_flux_in_energy);
+        select(&mut app, Row::MassFluxField);
+        press(&mut app, KeyCode::Right);
+        assert_eq!(app.params().mass_flux_field, MassFluxField::N);
+        let p = the_set_params(&app);
+        assert_eq!(p.mass_flux_field, MassFluxField::N);
+        assert!(p.mass_flux_in_energy);
+        press(&mut app, KeyCode::Left);
+        assert_eq!(app.params().mass_flux_field, MassFluxField::Rho);
+    }
+
+    #[test]
+    fn space_toggles_pause() {
+        let mut app = air();
+        press(&mut app, KeyCode::Char(' '));
+        assert!(app.paused());
+        assert!(matches!(outbox(&app)[..], [Control::Pause]));
+        app.flush_outbox(|_| true);
+        press(&mut app, KeyCode::Char(' '));
+        assert!(!app.paused());
+        assert!(matches!(outbox(&app)[..], [Control::Resume]));
+        // Unsent, a second toggle replaces the first.
+        press(&mut app, KeyCode::Char(' '));
+        assert!(matches!(outbox(&app)[..], [Control::Pause]));
+    }
+
+    #[test]
+    fn step_and_restart_keys() {
+        let mut app = air();
+        press(&mut app, KeyCode::Char('s'));
+        press(&mut app, KeyCode::Char('s'));
+        assert!(matches!(outbox(&app)[..], [Control::Step]));
+        assert!(app.paused());
+        app.flush_outbox(|_| true);
+        press(&mut app, KeyCode::Right);
+        press(&mut app, KeyCode::Char('r'));
+        let c = the_restart(&app);
+        assert_eq!(c.params().alpha_rho, 0.6);
+        assert_eq!(c.resolution.per_unit_length, 400);
+        assert_eq!(app.outbox().len(), 1);
+    }
+
+    #[test]
+    fn help_opens_and_closes() {
+        let mut app = air();
+        press(&mut app, KeyCode::Char('?'));
+        assert_eq!(app.mode(), &Mode::Help);
+        // Other keys do nothing under the help.
+        press(&mut app, KeyCode::Right);
+        assert_eq!(app.params().alpha_rho, 0.5);
+        press(&mut app, KeyCode::Char('?'));
+        assert_eq!(app.mode(), &Mode::Normal);
+        press(&mut app, KeyCode::Char('?'));
+        press(&mut app, KeyCode::Esc);
+        assert_eq!(app.mode(), &Mode::Normal);
+        assert!(!app.should_quit());
+    }
+
+    #[test]
+    fn quit_keys() {
+        for (code, mods) in [
+            (KeyCode::Char('q'), KeyModifiers::NONE),
+            (KeyCode::Esc, KeyModifiers::NONE),
+            (KeyCode::Char('c'), KeyModifiers::CONTROL),
+        ] {
+            let mut app = air();
+            assert!(!app.should_quit());
+            key(&mut app, code, mods);
+            assert!(app.should_quit(), "{code:?}");
+            assert!(matches!(outbox(&app)[..], [Control::Quit]));
+        }
+        // Ctrl-C quits while typing too; plain 'q' there is not a digit and does nothing.
+        let mut app = air();
+        press(&mut app, KeyCode::Enter);
+        press(&mut app, KeyCode::Char('q'));
+        assert!(!app.should_quit());
+        key(&mut app, KeyCode::Char('c'), KeyModifiers::CONTROL);
+        assert!(app.should_quit());
+    }
+
+    #[test]
+    fn action_for_ignores_releases_and_unknown_keys() {
+        let release = KeyEvent::new_with_kind(
+            KeyCode::Char('q'),
+            KeyModifiers::NONE,
+            KeyEventKind::Release,
+        );
+        assert!(action_for(release, &Mode::Normal).is_none());
+        let k = |c| KeyEvent::new(KeyCode::Char(c), KeyModifiers::NONE);
+        assert!(action_for(k('x'), &Mode::Normal).is_none());
+        let editing = Mode::Editing {
+            row: Row::Eta,
+            input: String::new(),
+        };
+        assert!(action_for(k('x'), &editing).is_none());
+        assert!(matches!(
+            action_for(k('7'), &editing),
+            Some(Action::Input('7'))
+        ));
+        assert!(matches!(
+            action_for(k('e'), &editing),
+            Some(Action::Input('e'))
+        ));
+        assert!(action_for(k('q'), &Mode::Quit).is_none());
+    }
+
+    #[test]
+    fn unsent_set_params_stays_single_and_newest_wins() {
+        let mut app = air();
+        press(&mut app, KeyCode::Right);
+        // The queue is full: nothing goes, the edit stays.
+        assert_eq!(app.flush_outbox(|_| false), 0);
+        assert_eq!(the_set_params(&app).alpha_rho, 0.6);
+        press(&mut app, KeyCode::Right);
+        assert_eq!(app.flush_outbox(|_| false), 0);
+        assert_eq!(the_set_params(&app).alpha_rho, 0.7);
+        let mut sent = Vec::new();
+        assert_eq!(
+            app.flush_outbox(|c| {
+                sent.push(c);
+                true
+            }),
+            1
+        );
+        assert!(matches!(sent[..], [Control::SetParams(p)] if p.alpha_rho == 0.7));
+        assert_eq!(app.outbox().len(), 0);
+    }
+
+    #[test]
+    fn flush_keeps_order_and_stops_at_the_first_refusal() {
+        let mut app = air();
+        press(&mut app, KeyCode::Char(' '));
+        press(&mut app, KeyCode::Right);
+        let mut calls = 0;
+        app.flush_outbox(|_| {
+            calls += 1;
+            calls == 1
+        });
+        assert_eq!(calls, 2);
+        assert!(matches!(outbox(&app)[..], [Control::SetParams(_)]));
+    }
+
+    #[test]
+    fn case_list_loads_a_case_and_restarts() {
+        let mut app = air();
+        select(&mut app, Row::Case);
+        press(&mut app, KeyCode::Enter);
+        let Mode::CaseList { files, selected } = app.mode().clone() else {
+            panic!("not in the case list: {:?}", app.mode());
+        };
+        assert!(files.iter().any(|f| f.ends_with("air-air.toml")));
+        assert!(
+            files[selected].ends_with("air-air.toml"),
+            "current case preselected"
+        );
+        let target = files
+            .iter()
+            .position(|f| f.ends_with("chamber-air-air.toml"))
+            .expect("chamber listed");
+        while !matches!(app.mode(), Mode::CaseList { selected, .. } if *selected == target) {
+            press(&mut app, KeyCode::Char('j'));
+        }
+        press(&mut app, KeyCode::Enter);
+        assert_eq!(app.mode(), &Mode::Normal);
+        assert_eq!(app.case().name, "chamber-air-air");
+        assert_eq!(app.case().dim, 2);
+        assert_eq!(the_restart(&app).name, "chamber-air-air");
+        // The shown parameters are the new case's.
+        assert_eq!(*app.params(), app.case().params());
+    }
+
+    #[test]
+    fn case_list_shows_a_load_error_and_stays_open() {
+        let dir = std::env::temp_dir().join(format!("sphview-tui-cases-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("sub")).unwrap();
+        std::fs::write(dir.join("sub").join("bad.toml"), "name = \"x\"\ndim = 7\n").unwrap();
+        std::fs::write(dir.join("notes.txt"), "not a case").unwrap();
+        let mut app = air().with_cases_dir(&dir);
+        press(&mut app, KeyCode::Char('c'));
+        let Mode::CaseList { files, .. } = app.mode().clone() else {
+            panic!("not in the case list");
+        };
+        assert_eq!(files, vec![dir.join("sub").join("bad.toml")]);
+        press(&mut app, KeyCode::Enter);
+        assert!(matches!(app.mode(), Mode::CaseList { .. }));
+        assert_eq!(app.outbox().len(), 0);
+        assert_eq!(app.case().name, "air-air");
+        assert!(last_log(&app).contains("bad.toml"), "{}", last_log(&app));
+        press(&mut app, KeyCode::Esc);
+        assert_eq!(app.mode(), &Mode::Normal);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn reports_update_status_view_and_log() {
+        let mut app = air();
+        app.update(Action::Report(Report::Status(Status {
+            paused: true,
+            step: 7,
+            ..Default::default()
+        })));
+        assert!(app.paused());
+        assert_eq!(app.status().map(|s| s.step), Some(7));
+        // The user resumes; a status sent before the solver saw it does not undo that.
+        press(&mut app, KeyCode::Char(' '));
+        assert!(!app.paused());
+        app.update(Action::Report(Report::Status(Status {
+            paused: true,
+            step: 8,
+            ..Default::default()
+        })));
+        assert!(!app.paused());
+        for i in 0..(LOG_LINES + 50) {
+            app.update(Action::Report(Report::Log(format!("line {i}"))));
+        }
+        assert_eq!(app.log().len(), LOG_LINES);
+        assert_eq!(
+            app.log().last(),
+            Some(format!("line {}", LOG_LINES + 49).as_str())
+        );
+        app.update(Action::Report(Report::View(View::Profiles {
+            x: vec![],
+            fields: Default::default(),
+            exact_x: vec![],
+            exact: None,
+        })));
+        assert!(app.view().is_some());
+        // A restart forgets the old run's status and view.
+        press(&mut app, KeyCode::Char('r'));
+        assert!(app.status().is_none() && app.view().is_none());
+    }
+
+    #[test]
+    fn notices_expire_with_ticks() {
+        let mut app = air();
+        press(&mut app, KeyCode::Right);
+        assert!(app.notice().is_some());
+        for _ in 0..NOTICE_TICKS {
+            app.update(Action::Tick);
+        }
+        assert!(app.notice().is_none());
+        assert_eq!(app.ticks_since_status(), NOTICE_TICKS);
+    }
+
+    #[test]
+    fn cases_dir_is_found_from_the_case_file() {
+        assert_eq!(
+            default_cases_dir(Path::new("cases/hard/x.toml")),
+            PathBuf::from("cases")
+        );
+        assert_eq!(
+            default_cases_dir(Path::new("/a/cases/y.toml")),
+            PathBuf::from("/a/cases")
+        );
+        assert_eq!(
+            default_cases_dir(Path::new("y.toml")),
+            PathBuf::from("cases")
+        );
+    }
+}

@@ -114,6 +114,8 @@ pub struct SpeedRun {
     pub per_unit_length: i64,
     pub particles: usize,
     pub steps: u64,
+    /// The fixed time step (`None` for a CFL case).
+    pub dt: Option<f64>,
     pub status: String,
     /// Wall time of the time steps.
     pub wall_s: f64,
@@ -210,6 +212,7 @@ fn speed_table() -> Table {
             ("per_unit_length", 0),
             ("particles", 9),
             ("steps", 6),
+            ("dt", 8),
             ("status", 8),
             ("wall_s", 9),
             ("cpu_s", 8),
@@ -233,6 +236,7 @@ fn speed_row(r: &SpeedRun) -> Vec<Cell> {
         Cell::Int(r.per_unit_length as u64),
         Cell::Int(r.particles as u64),
         Cell::Int(r.steps),
+        Cell::sci(r.dt, 2),
         Cell::text(&r.status),
         Cell::Fix(r.wall_s, 3),
         Cell::fix(r.cpu_s, 2),
@@ -416,6 +420,16 @@ fn load(dir: &Path, file: &str, overrides: &[String]) -> anyhow::Result<Case> {
     })
 }
 
+/// The fixed time step of a ladder rung finer than the case file's own resolution: the file's
+/// `dt` shrunk in proportion to the spacing, so that no rung runs at a larger Courant number
+/// than the file does (a fixed `dt` that is stable at 400 particles per unit length is not at
+/// 1600). `None` (keep the file's step) at or below the file's resolution and for CFL cases.
+pub fn ladder_dt(base: &Case, r: i64) -> Option<f64> {
+    let dt = base.time.dt?;
+    let r0 = base.resolution.per_unit_length;
+    (r > r0 && r0 > 0).then(|| dt * r0 as f64 / r as f64)
+}
+
 fn resolution(r: i64) -> String {
     format!("resolution.per_unit_length={r}")
 }
@@ -448,10 +462,14 @@ fn plan(args: &BenchArgs) -> anyhow::Result<Plan> {
             }
         }
         for (file, rs, extra) in files {
+            let base = load(&args.cases, file, &extra)?;
             let mut cases = Vec::new();
             for &r in rs {
                 let mut o = extra.clone();
                 o.push(resolution(r));
+                if let Some(dt) = ladder_dt(&base, r) {
+                    o.push(format!("time.dt={dt:e}"));
+                }
                 cases.push((r, load(&args.cases, file, &o)?));
             }
             ladders.push(cases);
@@ -554,6 +572,7 @@ fn speed_run(case: &Case) -> anyhow::Result<SpeedRun> {
         per_unit_length: case.resolution.per_unit_length,
         particles: s.particles,
         steps: s.steps,
+        dt: case.time.dt,
         status,
         wall_s: s.wall_s,
         cpu_s,
@@ -777,6 +796,7 @@ fn speed_vs_error(
     // What the columns mean (report.md only), then what this run found (printed too).
     let legend = [
         "wall_s: the time steps only; cpu_s: user + system time of all threads over the whole headless run (setup, steps, final comparison), 10 ms resolution.".to_string(),
+        "dt: the fixed time step; above the case file's own resolution it shrinks with the spacing (dt_file * r_file / r), so the Courant number stays that of the file; empty for CFL cases.".to_string(),
         "threads: the rayon pool's size; a small lattice may step on fewer (compare cpu_s with wall_s).".to_string(),
         "l1_kind: `scaled` means each L1 is divided by the maximum of that exact field (the case's `validate.scaled`); `absolute` is in the field's units.".to_string(),
     ];

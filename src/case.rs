@@ -210,6 +210,18 @@ pub enum ReferenceKind {
 pub struct ReferenceSection {
     #[serde(default)]
     pub kind: ReferenceKind,
+    /// Judge the exact comparison on `[a, b]` only (default: the whole domain); its ends are
+    /// also where a wave reaching them ends the comparison's validity.
+    #[serde(default)]
+    pub window: Option<[f64; 2]>,
+    /// Grid reference (`crate::grid`): cells per unit length; unset, the solver's default
+    /// (`grid::DEFAULT_CELLS_1D` / `grid::DEFAULT_CELLS_2D`).
+    #[serde(default)]
+    pub cells_per_unit: Option<i64>,
+    /// Grid reference in 2D: solve the quarter `x, y >= 0` with mirror walls on the axes (the
+    /// case must be symmetric about both). Four times cheaper. Default false.
+    #[serde(default)]
+    pub quarter: Option<bool>,
 }
 
 /// Thresholds a headless run is judged by (exit code 1 when one fails).
@@ -565,6 +577,31 @@ impl Case {
                 "reference.kind",
                 "\"exact\"",
                 "needs a 1D case (dim = 1); use \"none\" or \"grid\" in 2D",
+            ));
+        }
+        if let Some([a, b]) = self.reference.window
+            && !(a.is_finite() && b.is_finite() && b > a && self.dim == 1)
+        {
+            return Err(self.invalid(
+                "reference.window",
+                format!("[{a}, {b}]"),
+                "must be two finite numbers a < b, in a 1D case",
+            ));
+        }
+        if let Some(n) = self.reference.cells_per_unit
+            && !(2..=100_000).contains(&n)
+        {
+            return Err(self.invalid(
+                "reference.cells_per_unit",
+                n,
+                "must be a whole number from 2 to 100000",
+            ));
+        }
+        if self.reference.quarter == Some(true) && self.dim != 2 {
+            return Err(self.invalid(
+                "reference.quarter",
+                true,
+                "needs a 2D case (dim = 2); a 1D grid reference is cheap on the whole tube",
             ));
         }
         let v = &self.validate;

@@ -10,7 +10,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use crate::case::Case;
-use crate::sph::{AnySimulation, BlowUp, Drift, SchemeParams, Snapshot};
+use crate::sph::{AnySimulation, BlowUp, Drift, SchemeParams, Snapshot, StepInfo};
 use crate::validation::{self, ErrorReport, Exact};
 
 /// How a run ended.
@@ -61,6 +61,23 @@ pub struct Summary {
     pub exact_valid: Option<bool>,
     pub conservation_drift: Drift,
     pub validation_failures: Vec<String>,
+    /// Things worth knowing that did not stop the run (a fixed step past the Courant limit).
+    pub warnings: Vec<String>,
+}
+
+/// The warning a fixed time step deserves once its Courant number passes 1, with a step that
+/// would be safe (Courant number 0.3).
+pub fn courant_warning(info: &StepInfo) -> Option<String> {
+    (info.courant > 1.0).then(|| {
+        format!(
+            "the fixed dt = {:e} runs at Courant number {:.2} > 1 (step {}, t = {:.4e}): results may be unstable; a safe dt is about {:.1e} (time.dt)",
+            info.dt,
+            info.courant,
+            info.step,
+            info.t,
+            0.3 * info.dt / info.courant
+        )
+    })
 }
 
 /// Options of a headless run.
@@ -119,6 +136,8 @@ pub fn run(
     let mut max_courant: f64 = 0.0;
     let mut status = Status::Finished;
     let mut blow_up = None;
+    let mut warnings = Vec::new();
+    let fixed_dt = case.time.dt.is_some();
     while !sim.finished() {
         if opts
             .stop
@@ -132,6 +151,13 @@ pub fn run(
             Ok(info) => {
                 pairs += info.pairs;
                 max_courant = max_courant.max(info.courant);
+                if fixed_dt
+                    && warnings.is_empty()
+                    && let Some(w) = courant_warning(&info)
+                {
+                    bar.suspend(|| eprintln!("warning: {w}"));
+                    warnings.push(w);
+                }
                 observer.on_step(&mut sim, exact.as_ref());
                 crate::progress::set(&bar, info.t, t_end);
             }
@@ -195,6 +221,7 @@ pub fn run(
         },
         errors,
         conservation_drift: sim.drift(),
+        warnings,
     };
     let out_dir = match &opts.out_dir {
         Some(dir) => {
@@ -335,6 +362,13 @@ pub fn table(s: &Summary) -> String {
     );
     if let Some(b) = &s.blow_up {
         let _ = writeln!(o, "  STOPPED: {b}");
+        let _ = writeln!(
+            o,
+            "  what to try: a smaller time.dt, the other scheme.mass_flux_field, or lower scheme.alpha_rho / beta_rho; the outputs hold the state at the stop"
+        );
+    }
+    for w in &s.warnings {
+        let _ = writeln!(o, "  warning: {w}");
     }
     if let Some(e) = &s.errors {
         let _ = writeln!(

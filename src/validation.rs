@@ -102,7 +102,10 @@ pub fn exact_reference(case: &Case) -> Result<Option<Exact>, CaseError> {
             &format!("the Riemann problem has no solution: {e}"),
         )
     })?;
-    let (x_min, x_max) = (case.domain.min[0], case.domain.max[0]);
+    let [x_min, x_max] = case
+        .reference
+        .window
+        .unwrap_or([case.domain.min[0], case.domain.max[0]]);
     let valid_until = solution.time_to_reach_bounds(x_min, x_max);
     Ok(Some(Exact {
         solution,
@@ -144,9 +147,9 @@ impl ErrorReport {
 }
 
 /// Fluid particles sorted by position, with their four fields.
-fn fluid_profile(s: &Snapshot) -> Vec<(f64, [f64; 4])> {
+fn fluid_profile(s: &Snapshot, x_min: f64, x_max: f64) -> Vec<(f64, [f64; 4])> {
     let mut v: Vec<(f64, [f64; 4])> = (0..s.len())
-        .filter(|&i| !s.boundary[i])
+        .filter(|&i| !s.boundary[i] && s.x[i] >= x_min && s.x[i] <= x_max)
         .map(|i| (s.x[i], [s.rho[i], s.u[i], s.p[i], s.e[i]]))
         .collect();
     v.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -185,7 +188,7 @@ fn crossing(
 /// Errors of a 1D snapshot against the exact solution at the snapshot's time.
 pub fn compare(s: &Snapshot, exact: &Exact, dx: f64) -> ErrorReport {
     let t = s.t;
-    let prof = fluid_profile(s);
+    let prof = fluid_profile(s, exact.x_min, exact.x_max);
     let (_, fine) = exact.profile(t, 4001);
     let mut absolute = Vec::new();
     let mut scaled = Vec::new();

@@ -155,6 +155,7 @@ struct Run {
     exact: Option<Exact>,
     error: Option<String>,
     finished_reported: bool,
+    courant_warned: bool,
 }
 
 impl Run {
@@ -167,6 +168,7 @@ impl Run {
             exact,
             error: None,
             finished_reported: false,
+            courant_warned: false,
         })
     }
 }
@@ -210,6 +212,17 @@ impl Speed {
 /// Starts the solver thread on a case. The first run and the recorder are set up here, on
 /// the caller's thread, so that a bad case or an unusable sink is reported before any UI opens.
 pub fn spawn(case: Case, recorder: Option<RecorderOptions>) -> anyhow::Result<WorkerHandle> {
+    spawn_with_fault(case, recorder, None)
+}
+
+/// `spawn`, with a panic injected after step `panic_at`: for the tests that show a panic in the
+/// solver thread still leaves a complete recording.
+#[doc(hidden)]
+pub fn spawn_with_fault(
+    case: Case,
+    recorder: Option<RecorderOptions>,
+    panic_at: Option<u64>,
+) -> anyhow::Result<WorkerHandle> {
     let run = Run::new(case)?;
     let recorder = match recorder {
         Some(opts) => {
@@ -222,7 +235,11 @@ pub fn spawn(case: Case, recorder: Option<RecorderOptions>) -> anyhow::Result<Wo
     let (report_tx, reports) = std::sync::mpsc::sync_channel(REPORT_QUEUE);
     let thread = std::thread::Builder::new()
         .name("sphview-solver".into())
-        .spawn(move || Worker::new(run, recorder, control_rx, report_tx).run())?;
+        .spawn(move || {
+            let mut w = Worker::new(run, recorder, control_rx, report_tx);
+            w.panic_at = panic_at;
+            w.run()
+        })?;
     Ok(WorkerHandle {
         control,
         reports,
@@ -244,6 +261,7 @@ struct Worker {
     last_view: Instant,
     recordings: Vec<PathBuf>,
     last_error: Option<String>,
+    panic_at: Option<u64>,
 }
 
 impl Worker {
@@ -268,6 +286,7 @@ impl Worker {
             last_view: long_ago,
             recordings: Vec::new(),
             last_error: None,
+            panic_at: None,
         }
     }
 
@@ -494,7 +513,17 @@ impl Worker {
                 self.single_step = false;
                 match self.run.sim.step() {
                     Ok(info) => {
+                        if self.panic_at == Some(info.step) {
+                            panic!("fault injected after step {} (test)", info.step);
+                        }
                         self.speed.add(info.pairs);
+                        if !self.run.courant_warned
+                            && self.run.case.time.dt.is_some()
+                            && let Some(w) = crate::headless::courant_warning(&info)
+                        {
+                            self.run.courant_warned = true;
+                            self.log(Level::Warn, format!("warning: {w}"));
+                        }
                         self.record_frame(false);
                     }
                     Err(b) => {

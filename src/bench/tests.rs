@@ -16,6 +16,7 @@ fn speed_run_example(case: &str, r: i64, l1: [Option<f64>; 3]) -> SpeedRun {
         per_unit_length: r,
         particles: r as usize + 20,
         steps: 2000,
+        dt: Some(1e-4),
         status: "finished".to_string(),
         wall_s: 0.001 * r as f64,
         cpu_s: if r == 200 {
@@ -135,6 +136,43 @@ fn csv_has_a_header_and_one_parseable_row_per_run() {
     let md = t.markdown();
     assert_eq!(md.lines().count(), 2 + runs.len());
     assert!(md.contains("n/a"));
+}
+
+#[test]
+fn fixed_steps_shrink_above_the_case_resolution_only() {
+    let base = Case::load(Path::new("cases/air-air.toml"), &[]).unwrap();
+    assert_eq!(base.resolution.per_unit_length, 400);
+    assert_eq!(base.time.dt, Some(1e-4));
+    assert_eq!(ladder_dt(&base, 100), None);
+    assert_eq!(ladder_dt(&base, 400), None);
+    assert_eq!(ladder_dt(&base, 1600), Some(2.5e-5));
+    let chamber = Case::load(Path::new("cases/chamber-air-air.toml"), &[]).unwrap();
+    assert_eq!(
+        ladder_dt(&chamber, 100),
+        None,
+        "a CFL case keeps its Courant number"
+    );
+    // The plan applies it.
+    let args = BenchArgs {
+        ladder: Ladder::AirAir,
+        ..BenchArgs::default()
+    };
+    let plan = plan(&args).unwrap();
+    let dts: Vec<(i64, Option<f64>)> = plan.ladders[0]
+        .iter()
+        .map(|(r, c)| (*r, c.time.dt))
+        .collect();
+    assert_eq!(
+        dts,
+        [
+            (100, Some(1e-4)),
+            (200, Some(1e-4)),
+            (400, Some(1e-4)),
+            (800, Some(5e-5)),
+            (1600, Some(2.5e-5)),
+            (3200, Some(1.25e-5)),
+        ]
+    );
 }
 
 #[test]
@@ -345,11 +383,4 @@ fn quick_bench() {
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
     println!("\n--- report.md ---\n{report}");
     println!("files in {}", dir.display());
-}
-
-#[test]
-#[ignore]
-fn tmp_full_scaling() {
-    let dir = temp_dir("full-scaling");
-    run(&BenchArgs { threads_scaling: true, size_scaling: true, out: dir, ..BenchArgs::default() }).unwrap();
 }

@@ -189,6 +189,8 @@ pub enum Mode {
 }
 
 /// Everything that can happen to the UI.
+// `Report` is large (a `Status`): an action lives for one `update` call, so no box.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum Action {
     /// Previous row (or case file).
@@ -753,7 +755,7 @@ impl App {
         while self.log.len() >= LOG_LINES {
             self.log.pop_front();
         }
-        self.log.push_back(line);
+        self.log.push_back(one_line(&line));
     }
 
     fn info(&mut self, text: impl Into<String>) {
@@ -771,11 +773,20 @@ impl App {
             text.clone()
         });
         self.notice = Some(Notice {
-            text,
+            text: one_line(&text),
             is_error,
             at_tick: self.ticks,
         });
     }
+}
+
+/// The text on one line, control characters (newlines, escapes) made spaces: the terminal
+/// must only ever get printable text from messages.
+fn one_line(s: &str) -> String {
+    s.trim_end()
+        .chars()
+        .map(|c| if c.is_control() { ' ' } else { c })
+        .collect()
 }
 
 /// Rounds away the float noise of repeated steps (0.7 + 0.1 -> 0.8, not 0.7999999999999999).
@@ -1387,6 +1398,13 @@ mod tests {
         // A restart forgets the old run's status and view.
         press(&mut app, KeyCode::Char('r'));
         assert!(app.status().is_none() && app.view().is_none());
+    }
+
+    #[test]
+    fn log_lines_are_single_printable_lines() {
+        let mut app = air();
+        app.update(Action::Report(Report::Log("a\nb\x1b[2Jc\r\n".into())));
+        assert_eq!(app.log().last(), Some("a b [2Jc"));
     }
 
     #[test]

@@ -98,7 +98,6 @@ fn event_loop(
         if last_tick.elapsed() >= tick {
             last_tick = Instant::now();
             app.update(Action::Tick);
-            if app.ticks() == 30 { panic!("ui thread test panic"); }
         }
 
         // Queue full: what is left (the newest edit) goes next turn.
@@ -188,22 +187,5 @@ impl Drop for PanicHook {
         if !std::thread::panicking() {
             panic::set_hook(Box::new(move |info| original(info)));
         }
-    }
-}
-
-#[cfg(test)]
-mod smoke {
-    #[test]
-    #[ignore]
-    fn tui_smoke() {
-        let case = crate::case::Case::load(std::path::Path::new("cases/chamber-air-air.toml"), &[]).unwrap();
-        let worker = crate::worker::spawn(case.clone(), None).unwrap();
-        std::thread::Builder::new().name("boom".into()).spawn(|| {
-            std::thread::sleep(std::time::Duration::from_millis(800));
-            panic!("deliberate test panic");
-        }).unwrap();
-        let r = super::run(&case, &worker);
-        let s = worker.finish();
-        eprintln!("SMOKE result {r:?} summary {s:?}");
     }
 }

@@ -127,7 +127,7 @@ fn status_spans(app: &App) -> Vec<Span<'static>> {
     };
     let (state, style) = run_state(app, s);
     let sep = || Span::raw("  ");
-    let mut spans = vec![
+    vec![
         Span::styled(state, style.add_modifier(Modifier::BOLD)),
         sep(),
         Span::raw(format!("t {} / {}", fmt_num(s.t), fmt_num(s.t_end))),
@@ -142,7 +142,7 @@ fn status_spans(app: &App) -> Vec<Span<'static>> {
         sep(),
         Span::raw(format!("frames {} recorded", s.frames_recorded)),
         Span::styled(
-            format!(" {} dropped", s.frames_dropped),
+            format!(", {} dropped", s.frames_dropped),
             if s.frames_dropped > 0 {
                 Style::new().fg(Color::Yellow)
             } else {
@@ -162,8 +162,7 @@ fn status_spans(app: &App) -> Vec<Span<'static>> {
             fmt_sci(s.drift.mass),
             fmt_sci(s.drift.energy)
         )),
-    ];
-    spans
+    ]
 }
 
 fn run_state(app: &App, s: &Status) -> (String, Style) {
@@ -1325,21 +1324,6 @@ mod tests {
                 }
             }
         }
-    }
-
-    #[test]
-    #[ignore]
-    fn show_screens() {
-        let mut help = app_1d();
-        press(&mut help, KeyCode::Char('?'));
-        let mut cases = app_2d();
-        press(&mut cases, KeyCode::Char('c'));
-        for (w, h) in [(80, 24), (200, 60), (10, 5), (60, 16)] {
-            println!("{}", text(&draw(&app_1d(), w, h)));
-            println!("{}", text(&draw(&app_2d(), w, h)));
-        }
-        println!("{}", text(&draw(&help, 80, 24)));
-        println!("{}", text(&draw(&cases, 80, 24)));
     }
 
     #[test]

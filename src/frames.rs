@@ -53,10 +53,12 @@ fn exact_profile(exact: &Exact, t: f64) -> ExactProfile {
     }
 }
 
-/// Fluid particles within half a spacing of the positive x semi-axis, sorted by x.
-fn axis_indices(s: &Snapshot, dx: f64) -> Vec<usize> {
+/// Fluid particles of the lattice row on or just above the positive x semi-axis
+/// (`0 <= y < dx`: the row at `y = dx/2` of a lattice laid from a corner, or `y = 0` of one
+/// centred on the origin), sorted by x.
+pub fn axis_indices(s: &Snapshot, dx: f64) -> Vec<usize> {
     let mut idx: Vec<usize> = (0..s.len())
-        .filter(|&i| !s.boundary[i] && s.x[i] >= 0.0 && s.y[i].abs() < 0.5 * dx)
+        .filter(|&i| !s.boundary[i] && s.x[i] >= 0.0 && s.y[i] >= -1e-9 * dx && s.y[i] < dx * (1.0 - 1e-9))
         .collect();
     idx.sort_by(|&a, &b| s.x[a].total_cmp(&s.x[b]));
     idx

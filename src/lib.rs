@@ -8,6 +8,7 @@
 pub mod bench;
 pub mod case;
 pub mod frames;
+pub mod grid;
 pub mod headless;
 pub mod progress;
 pub mod recording;

@@ -771,15 +771,11 @@ impl<V: Vector> Simulation<V> {
         self.snapshot_with(true)
     }
 
-    /// A snapshot; without `n_sum` (which costs a neighbour pass) its `n_sum` is empty.
+    /// A snapshot; without `n_sum` its `n_sum` is empty. The summed `n` is the one of the
+    /// last rate evaluation (at the step's predicted state, an O(dt^2) difference from the
+    /// final state), so a snapshot costs no neighbour pass.
     pub fn snapshot_with(&mut self, n_sum: bool) -> Snapshot {
         let (eta, inv_d) = (self.setup.eta, -1.0 / V::DIM as f64);
-        for (h, &n) in self.h.iter_mut().zip(&self.n) {
-            *h = eta * n.powf(inv_d);
-        }
-        if n_sum {
-            self.summed_n(false);
-        }
         let np = self.x.len();
         let mut s = Snapshot {
             dim: V::DIM,
@@ -821,7 +817,7 @@ impl<V: Vector> Simulation<V> {
             s.p[k] = p;
             s.e[k] = self.e[i];
             s.c[k] = eos.c2(rho, p).max(0.0).sqrt();
-            s.h[k] = self.h[i];
+            s.h[k] = eta * self.n[i].powf(inv_d);
             s.mass[k] = self.m[i];
             s.phase[k] = self.phase[i];
             s.boundary[k] = self.boundary[i];

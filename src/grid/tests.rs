@@ -1,0 +1,1 @@
+//! Tests of the grid reference (accuracy, interface, conservation, symmetry, cache).

@@ -56,10 +56,14 @@ pub struct BenchArgs {
     /// Output directory for the CSV files, the plot and report.md.
     #[arg(long, value_name = "DIR", default_value = "bench")]
     pub out: PathBuf,
-    /// Run only the thread-scaling table (with --size-scaling: both).
+    /// Run the speed-against-error table. The three table flags combine; with none of them
+    /// given, all three tables run.
+    #[arg(long)]
+    pub speed_vs_error: bool,
+    /// Run the thread-scaling table (see --speed-vs-error).
     #[arg(long)]
     pub threads_scaling: bool,
-    /// Run only the size-scaling table (with --threads-scaling: both).
+    /// Run the size-scaling table (see --speed-vs-error).
     #[arg(long)]
     pub size_scaling: bool,
     /// Directory holding air-air.toml, liquid-gas.toml and chamber-air-air.toml.
@@ -74,6 +78,7 @@ impl Default for BenchArgs {
             ladder: Ladder::All,
             quick: false,
             out: PathBuf::from("bench"),
+            speed_vs_error: false,
             threads_scaling: false,
             size_scaling: false,
             cases: PathBuf::from("cases"),
@@ -435,9 +440,9 @@ fn resolution(r: i64) -> String {
 }
 
 fn plan(args: &BenchArgs) -> anyhow::Result<Plan> {
-    let only = args.threads_scaling || args.size_scaling;
+    let all = !(args.speed_vs_error || args.threads_scaling || args.size_scaling);
     let mut ladders = Vec::new();
-    if !only {
+    if all || args.speed_vs_error {
         let one_d: &[i64] = if args.quick {
             &LADDER_1D_QUICK
         } else {
@@ -475,7 +480,7 @@ fn plan(args: &BenchArgs) -> anyhow::Result<Plan> {
             ladders.push(cases);
         }
     }
-    let threads = if !only || args.threads_scaling {
+    let threads = if all || args.threads_scaling {
         let steps = if args.quick {
             THREADS_STEPS_QUICK
         } else {
@@ -489,7 +494,7 @@ fn plan(args: &BenchArgs) -> anyhow::Result<Plan> {
         None
     };
     let mut sizes = Vec::new();
-    if !only || args.size_scaling {
+    if all || args.size_scaling {
         let list: &[(f64, i64)] = if args.quick { &SIZES_QUICK } else { &SIZES };
         for &(target, r) in list {
             sizes.push((
@@ -706,9 +711,9 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     let plan = plan(args)?;
     prepare_out_dir(&args.out)?;
     let dir = args.out.as_path();
-    if (args.threads_scaling || args.size_scaling) && args.ladder != Ladder::All {
+    if plan.ladders.is_empty() && args.ladder != Ladder::All {
         eprintln!(
-            "note: --ladder applies to the speed-against-error table, which --threads-scaling / --size-scaling leave out"
+            "note: --ladder chooses the speed-against-error ladder, and that table is not run (add --speed-vs-error)"
         );
     }
     let bar = crate::progress::counter(plan.runs(), "bench");

@@ -176,6 +176,53 @@ fn fixed_steps_shrink_above_the_case_resolution_only() {
 }
 
 #[test]
+fn table_flags_select_what_runs() {
+    let all = plan(&BenchArgs::default()).unwrap();
+    assert_eq!(all.ladders.len(), 3);
+    assert_eq!(
+        all.ladders.iter().map(Vec::len).collect::<Vec<_>>(),
+        [6, 6, 3]
+    );
+    assert!(all.threads.is_some());
+    assert_eq!(all.sizes.len(), SIZES.len());
+    assert_eq!(all.runs(), 15 + 4 + 5);
+
+    let threads = plan(&BenchArgs {
+        threads_scaling: true,
+        ..BenchArgs::default()
+    })
+    .unwrap();
+    assert!(threads.ladders.is_empty() && threads.sizes.is_empty());
+    assert_eq!(threads.threads.as_ref().map(|t| t.1), Some(THREADS_STEPS));
+
+    let quick_chamber = plan(&BenchArgs {
+        speed_vs_error: true,
+        ladder: Ladder::Chamber,
+        quick: true,
+        ..BenchArgs::default()
+    })
+    .unwrap();
+    assert!(quick_chamber.threads.is_none() && quick_chamber.sizes.is_empty());
+    assert_eq!(quick_chamber.ladders.len(), 1);
+    let (r, case) = &quick_chamber.ladders[0][0];
+    assert_eq!((*r, case.time.t_end), (25, CHAMBER_QUICK_T_END));
+
+    let quick_sizes = plan(&BenchArgs {
+        size_scaling: true,
+        quick: true,
+        ..BenchArgs::default()
+    })
+    .unwrap();
+    let targets: Vec<f64> = quick_sizes.sizes.iter().map(|s| s.0).collect();
+    assert_eq!(targets, [1e4, 1e5]);
+    for (target, r, case, _) in &quick_sizes.sizes {
+        assert_eq!(case.resolution.per_unit_length, *r);
+        let n = case.particle_estimate();
+        assert!((n / target - 1.0).abs() < 0.1, "{n} particles for {target}");
+    }
+}
+
+#[test]
 fn csv_quotes_text_with_commas() {
     assert_eq!(Cell::text("a,b").csv(), "\"a,b\"");
     assert_eq!(Cell::text("say \"hi\"").csv(), "\"say \"\"hi\"\"\"");
@@ -318,6 +365,8 @@ fn flags_parse_and_match_the_defaults() {
     assert_eq!(cli.bench.ladder, Ladder::LiquidGas);
     assert!(cli.bench.quick);
     assert_eq!(cli.bench.out, PathBuf::from("x"));
+    let cli = Cli::try_parse_from(["bench", "--speed-vs-error", "--size-scaling"]).unwrap();
+    assert!(cli.bench.speed_vs_error && cli.bench.size_scaling && !cli.bench.threads_scaling);
     let err = Cli::try_parse_from(["bench", "--ladder", "sod"])
         .err()
         .expect("rejected");

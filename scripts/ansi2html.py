@@ -36,7 +36,10 @@ def convert(text):
                     style.append("background:" + bg)
                 if bold:
                     style.append("font-weight:bold")
-                out.append('<span style="%s">%s</span>' % (";".join(style), html.escape(part)))
+                # One fixed-width cell a character: braille and box glyphs may come from a
+                # fallback font of another width.
+                cells = "".join("<i>%s</i>" % html.escape(ch) if ch != "\n" else "\n" for ch in part)
+                out.append('<span style="%s">%s</span>' % (";".join(style), cells))
             continue
         codes = [int(c) if c else 0 for c in m.group(1).split(";")]
         i = 0
@@ -81,6 +84,7 @@ body = convert(sys.stdin.read())
 print(
     "<!doctype html><html><head><meta charset='utf-8'><style>"
     "body{margin:0;background:#1e1e1e;color:#d4d4d4}"
-    "pre{margin:8px;font-family:'DejaVu Sans Mono',monospace;font-size:13px;line-height:1.15}"
+    "pre{margin:8px;font-family:'DejaVu Sans Mono',monospace;font-size:13px;line-height:16px}"
+    "i{font-style:normal;display:inline-block;width:8px;height:16px;overflow:hidden;vertical-align:top}"
     "</style></head><body><pre>" + body + "</pre></body></html>"
 )

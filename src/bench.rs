@@ -5,14 +5,18 @@
 //!
 //! 1. speed against error (`speed_vs_error.csv`, `speed_vs_error.svg`): each case of a ladder
 //!    run headless to `t_end` at a series of resolutions, with its wall and CPU time, rates,
-//!    L1 errors and the observed order of convergence between successive resolutions;
+//!    L1 errors and the observed order of convergence between successive resolutions (a
+//!    fixed `dt` shrinks with the spacing above the case file's own resolution: see
+//!    [`ladder_dt`]);
 //! 2. thread scaling (`threads.csv`): the 2D chamber stepped a fixed number of steps in rayon
 //!    pools of 1 and 2 threads, interleaved, best of two, and a check that both give
 //!    bit-identical particle fields;
 //! 3. size scaling (`sizes.csv`): 2D lattices of 1e4 to 1e6 particles, cost per particle-step
 //!    and per pair interaction.
 //!
-//! `report.md` holds the tables as Markdown. Every file is written atomically.
+//! `--speed-vs-error`, `--threads-scaling` and `--size-scaling` pick tables (all three when none
+//! is given). `report.md` holds the tables that ran as Markdown. Every file is written
+//! atomically; a table's files are written as soon as it is complete.
 
 mod cpu;
 mod plot;
@@ -49,8 +53,8 @@ pub struct BenchArgs {
     /// Speed-against-error ladder to run.
     #[arg(long, value_enum, default_value_t = Ladder::All)]
     pub ladder: Ladder,
-    /// A short smoke-test ladder: 1D at 100..400, the chamber at 25 to t = 0.05, the size
-    /// ladder at 1e4 and 1e5 particles.
+    /// A short smoke test (about 10 s): 1D at 100..400, the chamber at 25 to t = 0.05, the
+    /// thread runs at 10 steps, the size ladder at 1e4 and 1e5 particles.
     #[arg(long)]
     pub quick: bool,
     /// Output directory for the CSV files, the plot and report.md.

@@ -196,9 +196,13 @@ impl Speed {
         self.steps += 1;
         self.pairs += pairs;
         let dt = self.since.elapsed().as_secs_f64();
-        if dt >= 1.0 {
+        // A quarter second is enough for a figure; before the first one (or in a run shorter
+        // than that) the figure covers what there is.
+        if (dt >= 0.25 || self.steps_per_s == 0.0) && dt > 1e-3 {
             self.steps_per_s = self.steps as f64 / dt;
             self.pairs_per_s = self.pairs as f64 / dt;
+        }
+        if dt >= 1.0 {
             *self = Speed {
                 since: Instant::now(),
                 steps: 0,

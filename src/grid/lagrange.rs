@@ -6,9 +6,11 @@
 //!    cell's two face states half a step (a face state with no real sound speed falls back to
 //!    the cell's own, first-order, state).
 //! 2. At each face an approximate Riemann solver gives the face velocity `u*` and pressure
-//!    `p*`: the acoustic solver with two-shock impedances (Dukowicz 1985),
-//!    `Z_k = rho_k (c_k + A_k max(0, compression))`, `A = (gamma + 1)/2`, iterated a fixed
-//!    number of times from the acoustic `Z = rho c`.
+//!    `p*`: the linearised (acoustic) solver with two-shock impedances,
+//!    `Z_k = rho_k (A_k s_k + sqrt(A_k^2 s_k^2 + c_k^2))`, `A = (gamma + 1)/4`, `s_k` the
+//!    compression of side `k` (`max(0, u_L - u*)` on the left), the Rankine-Hugoniot mass flux
+//!    of a shock of that strength; iterated a fixed number of times from the acoustic
+//!    `Z = rho c` (converged, this is the exact two-shock solution).
 //! 3. Each cell's contents change by face fluxes (`m` per unit cross-section):
 //!    `m u += -dt (p*_R - p*_L)`, `m E += -dt (p* u*_R - p* u*_L)`, width `+= dt (u*_R - u*_L)`,
 //!    and the volume fraction of each cell is carried with it unchanged (`D alpha/Dt = 0`,
@@ -21,7 +23,7 @@ use super::mixture::{Mixture, rho_c2, shock_slope};
 use super::sweep::{Edge, GHOSTS, LineMut, SweepError, Work, limit};
 
 /// Impedance iterations of the two-shock face solver after the acoustic start.
-const IMPEDANCE_ITERATIONS: usize = 2;
+const IMPEDANCE_ITERATIONS: usize = 3;
 
 /// One side of a face: state, acoustic impedance `rho c`, and `rho A`.
 #[derive(Debug, Clone, Copy)]
@@ -41,6 +43,13 @@ impl Side {
             z0: (rho * rho_c2(p, gg, pp)).sqrt(),
             a: rho * shock_slope(gg),
         }
+    }
+
+    /// The mass flux of a shock compressing this side by `s` (`rho c` for `s = 0`).
+    #[inline]
+    fn impedance(&self, s: f64) -> f64 {
+        let b = self.a * s;
+        b + (b * b + self.z0 * self.z0).sqrt()
     }
 
     /// The same state seen through a wall.
@@ -64,12 +73,18 @@ fn linear_star(l: &Side, r: &Side, zl: f64, zr: f64) -> (f64, f64) {
 /// The face solution with two-shock impedances.
 fn star(l: &Side, r: &Side) -> (f64, f64) {
     let (mut zl, mut zr) = (l.z0, r.z0);
+    let mut star = linear_star(l, r, zl, zr);
     for _ in 0..IMPEDANCE_ITERATIONS {
-        let (us, _) = linear_star(l, r, zl, zr);
-        zl = l.z0 + l.a * (l.u - us).max(0.0);
-        zr = r.z0 + r.a * (us - r.u).max(0.0);
+        let (sl, sr) = ((l.u - star.0).max(0.0), (star.0 - r.u).max(0.0));
+        if sl == 0.0 && sr == 0.0 {
+            // Neither side is compressed: the acoustic impedances stand (and the answer with
+            // them); most faces of a smooth flow stop here.
+            break;
+        }
+        (zl, zr) = (l.impedance(sl), r.impedance(sr));
+        star = linear_star(l, r, zl, zr);
     }
-    linear_star(l, r, zl, zr)
+    star
 }
 
 /// Step 1: the half-step face states of every cell that borders a face of the line (the
@@ -215,8 +230,9 @@ mod tests {
         .unwrap();
         let (us, ps) = star(&side(rho, u, p), &side(rho, -u, p));
         assert!(us.abs() < 1e-15);
-        // The acoustic solver alone is 30 % low here; two-shock impedances are within a few %.
+        // The acoustic solver alone is 30 % low here; the iterated two-shock impedances are exact
+        // when both waves are shocks.
         let rel = (ps - exact.p_star) / exact.p_star;
-        assert!(rel.abs() < 0.05, "p* {ps} exact {} ({rel:+.3})", exact.p_star);
+        assert!(rel.abs() < 1e-3, "p* {ps} exact {} ({rel:+.3})", exact.p_star);
     }
 }

@@ -83,11 +83,12 @@ pub fn rho_c2(p: f64, big_g: f64, big_p: f64) -> f64 {
     ((big_g + 1.0) * p + big_p) / big_g
 }
 
-/// `(gamma + 1) / 2 = 1 + 1/(2G)` of the mixture, the slope of a strong shock's speed
-/// against the velocity jump (`W = c + A |du|`).
+/// `(gamma + 1) / 4 = 1/2 + 1/(4G)` of the mixture: a shock that changes the velocity by
+/// `du` carries the mass flux `W = rho (A |du| + sqrt(A^2 du^2 + c^2))` (Rankine-Hugoniot for
+/// a stiffened gas).
 #[inline]
 pub fn shock_slope(big_g: f64) -> f64 {
-    1.0 + 0.5 / big_g
+    0.5 + 0.25 / big_g
 }
 
 #[cfg(test)]

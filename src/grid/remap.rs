@@ -35,9 +35,10 @@ pub(super) fn remap(
     fill_ghosts(&mut w.vol, n, edges, 1.0);
 
     for k in 1..n + 2 * g - 1 {
-        let hl = 0.5 * (w.vol[k - 1] + w.vol[k]);
-        let hr = 0.5 * (w.vol[k] + w.vol[k + 1]);
-        let slope = |q: &[f64]| limit((q[k] - q[k - 1]) / hl, (q[k + 1] - q[k]) / hr);
+        // Reciprocal distances between centres.
+        let hl = 2.0 / (w.vol[k - 1] + w.vol[k]);
+        let hr = 2.0 / (w.vol[k] + w.vol[k + 1]);
+        let slope = |q: &[f64]| limit((q[k] - q[k - 1]) * hl, (q[k + 1] - q[k]) * hr);
         w.s_rho[k] = slope(&w.rho);
         w.s_u[k] = slope(&w.u);
         w.s_ut[k] = slope(&w.ut);

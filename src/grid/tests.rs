@@ -295,9 +295,9 @@ fn chamber_converges_with_resolution() {
         .collect();
     let d: Vec<f64> = grids.windows(2).map(|w| axis_difference(&w[0], &w[1])).collect();
     let ratios: Vec<f64> = d.windows(2).map(|w| w[1] / w[0]).collect();
-    eprintln!("chamber axis L1(rho) differences 20-40, 40-80, 80-160: {d:.4e?}, ratios {ratios:.3?}");
+    eprintln!("chamber axis L1(rho) differences 20-40, 40-80, 80-160: {d:?}, ratios {ratios:.3?}");
     for r in &ratios {
-        assert!(*r <= 0.6, "the chamber reference is not converging fast enough: {d:.4e?}");
+        assert!(*r <= 0.6, "the chamber reference is not converging fast enough: {d:?}");
     }
 }
 

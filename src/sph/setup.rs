@@ -105,7 +105,13 @@ pub fn lattice<V: Vector>(case: &Case) -> Result<Lattice<V>, CaseError> {
             }
             let mut q = c;
             for k in 0..d {
-                q[k] = q[k].clamp(case.domain.min[k] + 0.5 * dx, case.domain.max[k] - 0.5 * dx);
+                let (lo, hi) = (case.domain.min[k] + 0.5 * dx, case.domain.max[k] - 0.5 * dx);
+                // A domain narrower than one spacing has no fluid site: take its middle.
+                q[k] = if lo <= hi {
+                    q[k].clamp(lo, hi)
+                } else {
+                    0.5 * (case.domain.min[k] + case.domain.max[k])
+                };
             }
             region_at(case, &q[..d])
         });

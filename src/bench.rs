@@ -597,6 +597,16 @@ fn speed_run(case: &Case) -> anyhow::Result<SpeedRun> {
     })
 }
 
+/// How a run that got too little CPU is described.
+const STARVED: &str = "WARNING: the process got under 80% of a core (other work on the machine)";
+
+/// True when a run's CPU time says the process got well under one core while it stepped
+/// (the solver keeps at least one busy): its wall time overstates the cost. Runs under 0.2 s
+/// are not judged (the CPU clock ticks every 10 ms).
+pub fn starved(wall_s: f64, cpu_s: Option<f64>) -> bool {
+    cpu_s.is_some_and(|c| wall_s >= 0.2 && c < 0.8 * wall_s)
+}
+
 /// A fixed number of steps, timed, in the current rayon pool.
 struct Stepped {
     sim: AnySimulation,
@@ -761,6 +771,7 @@ fn speed_vs_error(
     say(bar, &table.text_header());
     let mut series = Vec::new();
     let mut no_reference = Vec::new();
+    let mut starved_runs = Vec::new();
     for ladder in &plan.ladders {
         let mut runs: Vec<SpeedRun> = Vec::new();
         for (r, case) in ladder {
@@ -775,6 +786,9 @@ fn speed_vs_error(
                         run.l1[k],
                     );
                 }
+            }
+            if starved(run.wall_s, run.cpu_s) {
+                starved_runs.push(format!("{} {}", run.case, run.per_unit_length));
             }
             let row = speed_row(&run);
             say(bar, &table.text_row(&row));
@@ -810,6 +824,12 @@ fn speed_vs_error(
         "l1_kind: `scaled` means each L1 is divided by the maximum of that exact field (the case's `validate.scaled`); `absolute` is in the field's units.".to_string(),
     ];
     let mut findings = Vec::new();
+    if !starved_runs.is_empty() {
+        findings.push(format!(
+            "{STARVED} in: {} (their wall times overstate the cost).",
+            starved_runs.join(", ")
+        ));
+    }
     for c in &no_reference {
         findings.push(format!(
             "{c}: no reference solution yet (a grid reference is needed), so its L1 and order columns are n/a."
@@ -938,6 +958,14 @@ fn thread_scaling(
             identical: difference.is_none(),
         }));
     }
+    if let Some(&(wall, cpu_s, _)) = measured[0].iter().min_by(|a, b| a.0.total_cmp(&b.0))
+        && starved(wall, cpu_s)
+    {
+        notes.push(format!(
+            "{STARVED} in the best 1-thread run ({:.2} CPU s in {wall:.2} s): the speed-up is not reliable.",
+            cpu_s.unwrap_or(0.0)
+        ));
+    }
     notes.push(if repeat_differences.is_empty() {
         "Repetitions at the same thread count: bit-identical.".to_string()
     } else {
@@ -995,6 +1023,19 @@ fn size_scaling(
     let mut notes = vec![
         "Costs are wall time over the timed steps; pairs are ordered pairs inside the kernel cutoff in each step's rate pass.".to_string(),
     ];
+    let starved_rows: Vec<String> = rows
+        .iter()
+        .filter(|r| starved(r.wall_s, r.cpu_s))
+        .map(|r| r.particles.to_string())
+        .collect();
+    if !starved_rows.is_empty() {
+        let line = format!(
+            "{STARVED} at {} particles: their costs are overstated.",
+            starved_rows.join(", ")
+        );
+        say(bar, &line);
+        notes.push(line);
+    }
     if let Some((ratio, hi, lo)) = cost_ratio(&rows) {
         let line = format!(
             "Largest / smallest cost per particle-step: {ratio:.3} ({hi} particles against {lo})."

@@ -26,9 +26,9 @@ pub fn hex(c: RGBColor) -> String {
     format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2)
 }
 
-/// A log axis range around `values` (positive and finite ones), padded by a factor on each
-/// side; `(0.1, 10)` when there are none.
-fn log_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+/// A log axis range around `values` (positive and finite ones), widened to whole decades so
+/// that the axis has a labelled tick at each end; `(0.1, 10)` when there are none.
+pub fn log_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = values
         .filter(|v| v.is_finite() && *v > 0.0)
         .fold((f64::INFINITY, 0.0f64), |(lo, hi), v| {
@@ -37,15 +37,34 @@ fn log_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     if !(lo.is_finite() && hi > 0.0) {
         return (0.1, 10.0);
     }
-    // At least a decade in view so the log axis gets labels.
-    let pad = ((hi / lo).log10() * 0.08).max(0.0);
-    let (mut lo, mut hi) = (lo / 10f64.powf(pad), hi * 10f64.powf(pad));
-    if hi / lo < 10.0 {
-        let mid = (lo * hi).sqrt();
-        lo = mid / 10f64.sqrt();
-        hi = mid * 10f64.sqrt();
+    let lo = 10f64.powi(lo.log10().floor() as i32);
+    let mut hi = 10f64.powi(hi.log10().ceil() as i32);
+    if hi <= lo {
+        hi = lo * 10.0;
     }
-    (lo, hi)
+    // A hair wider, so that rounding in plotters' ln(lo) / ln(10) keeps the end ticks.
+    (lo * (1.0 - 1e-9), hi * (1.0 + 1e-9))
+}
+
+/// Tick label of a log axis: `1eN`, `2eN` and `5eN` are labelled, the other ticks (3, 4, 6..9
+/// times a power of ten) are left as grid lines.
+pub fn log_label(v: &f64) -> String {
+    if !(v.is_finite() && *v > 0.0) {
+        return String::new();
+    }
+    let m = v / 10f64.powf(v.log10().floor());
+    let m = if m > 9.5 {
+        m / 10.0
+    } else if m < 0.95 {
+        m * 10.0
+    } else {
+        m
+    };
+    if [1.0, 2.0, 5.0].iter().any(|k| (m - k).abs() < 1e-6) {
+        format!("{v:.0e}")
+    } else {
+        String::new()
+    }
 }
 
 /// The SVG document of the plot. Points with a non-positive or non-finite coordinate (which a
@@ -82,11 +101,13 @@ pub fn speed_vs_error_svg(series: &[Series], title: &str) -> anyhow::Result<Stri
             .configure_mesh()
             .x_desc("wall time of the run [s]")
             .y_desc("L1 error of rho [absolute: density units; scaled: fraction of max rho]")
-            .x_labels(12)
-            .y_labels(12)
-            .x_label_formatter(&|v| format!("{v:.1e}"))
-            .y_label_formatter(&|v| format!("{v:.1e}"))
-            .light_line_style(RGBColor(235, 235, 235))
+            // Enough key points for plotters to put a tick at 1..9 times each power of ten.
+            .x_labels(100)
+            .y_labels(100)
+            .x_label_formatter(&log_label)
+            .y_label_formatter(&log_label)
+            .bold_line_style(RGBColor(225, 225, 225))
+            .light_line_style(RGBColor(245, 245, 245))
             .draw()
             .map_err(|e| fail(&e))?;
         for (k, s) in clean.iter().enumerate() {

@@ -319,6 +319,15 @@ fn cpu_time_does_not_decrease_over_a_busy_loop() {
 }
 
 #[test]
+fn starved_runs_are_flagged() {
+    assert!(starved(10.0, Some(3.0)));
+    assert!(!starved(10.0, Some(9.5)));
+    assert!(!starved(10.0, Some(19.0)), "two busy threads");
+    assert!(!starved(0.05, Some(0.0)), "too short to judge");
+    assert!(!starved(10.0, None));
+}
+
+#[test]
 fn stat_parsing_handles_odd_command_names() {
     // utime = 250 ticks, stime = 50 ticks; the command name holds spaces and parentheses.
     let line = "4242 (my (odd) prog) R 1 2 3 4 5 6 7 8 9 10 250 50 0 0 20 0 3 0 100";
@@ -432,4 +441,32 @@ fn quick_bench() {
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
     println!("\n--- report.md ---\n{report}");
     println!("files in {}", dir.display());
+}
+
+#[test]
+fn log_axes_span_whole_decades() {
+    let near = |(a, b): (f64, f64), (x, y): (f64, f64)| {
+        assert!(
+            (a / x - 1.0).abs() < 1e-6 && (b / y - 1.0).abs() < 1e-6,
+            "{a}..{b}"
+        )
+    };
+    near(
+        plot::log_range([0.03, 0.2, 41.0].into_iter()),
+        (0.01, 100.0),
+    );
+    near(plot::log_range([2e-3, 2.6e-2].into_iter()), (1e-3, 1e-1));
+    // A single value, or a power of ten, still gets a decade; nothing usable gives a default.
+    let (lo, hi) = plot::log_range([1.0].into_iter());
+    assert!(lo < hi);
+    assert_eq!(
+        plot::log_range([f64::NAN, -1.0, 0.0].into_iter()),
+        (0.1, 10.0)
+    );
+    // Ticks at 1, 2 and 5 times a power of ten are labelled, the others are not.
+    assert_eq!(plot::log_label(&1e-2), "1e-2");
+    assert_eq!(plot::log_label(&(2.0 * 0.1)), "2e-1");
+    assert_eq!(plot::log_label(&5.0), "5e0");
+    assert_eq!(plot::log_label(&(3.0 * 0.01)), "");
+    assert_eq!(plot::log_label(&0.07), "");
 }

@@ -251,16 +251,20 @@ fn conservation_2d_closed_box() {
     for extra in [
         vec![],
         vec![
-            "region.1.box={min=[-0.3,-0.8],max=[0.9,0.2]}",
+            "region.1.box={min=[1.0,-0.8],max=[2.2,0.2]}",
             "region.1.velocity=[0.6,-0.25]",
         ],
     ] {
-        let mut o = vec!["time.t_end=0.2"];
+        let mut o = vec!["time.t_end=0.4"];
         o.extend(extra.iter().copied());
         let case = load("chamber-air-air.toml", &o);
         let g = solve_2d(&case, 10, false, &mut |_| {}).unwrap();
         assert_conserved(&g.info.conservation, &format!("chamber {extra:?}"));
-        if extra.is_empty() {
+        if !extra.is_empty() {
+            // The square's waves reached the walls, which pushed back.
+            let imp = g.info.conservation.wall_impulse;
+            assert!(imp[0].abs() > 1e-3 && imp[1].abs() > 1e-3, "{imp:?}");
+        } else {
             // Symmetric: the total momentum stays zero (to round-off) by itself.
             let m = g.info.conservation.last.momentum;
             let scale = g.info.conservation.initial.mass;
@@ -488,4 +492,21 @@ fn compare_2d_of_the_reference_with_itself_is_zero() {
     let shifted: Vec<f64> = rho.iter().map(|r| r + 0.01).collect();
     let c = compare_2d(&x, &y, &shifted, &p, &e, &fluid, &g, g.dx);
     assert!((c.plane.rho - 0.01).abs() < 1e-12 && (c.plane_scaled.rho - 0.01 / c.plane_max.rho).abs() < 1e-12);
+}
+
+
+#[test]
+#[ignore = "timing, not a test"]
+fn measure_speed() {
+    let case = load("air-air.toml", &[]);
+    let t0 = std::time::Instant::now();
+    let g = solve_1d(&case, 3200, &mut |_| {}).unwrap();
+    let s = t0.elapsed().as_secs_f64();
+    eprintln!("1D 3200: {} steps {s:.3} s, {:.1} ns per cell-step", g.info.steps, s * 1e9 / (g.info.steps as f64 * 3200.0));
+    let case = load("chamber-air-air.toml", &["time.t_end=0.2"]);
+    let t0 = std::time::Instant::now();
+    let g = solve_2d(&case, 40, false, &mut |_| {}).unwrap();
+    let s = t0.elapsed().as_secs_f64();
+    let cells = (g.nx * g.ny) as f64;
+    eprintln!("2D 40 full: {} steps {s:.3} s, {:.1} ns per cell-step ({} threads)", g.info.steps, s * 1e9 / (g.info.steps as f64 * cells), rayon::current_num_threads());
 }

@@ -66,12 +66,21 @@ fn event_loop(
 ) -> anyhow::Result<()> {
     let tick = Duration::from_millis(app::TICK_MS);
     let mut last_tick = Instant::now();
+    // Draw when something changed, and at least every tick (20 times a second): a frame costs
+    // the solver's cores a little, so an idle screen is not redrawn 40 times a second.
+    let mut dirty = true;
+    let mut last_draw = Instant::now();
     loop {
-        terminal
-            .draw(|frame| frame.render_widget(&*app, frame.area()))
-            .context("cannot draw")?;
+        if dirty || last_draw.elapsed() >= tick {
+            terminal
+                .draw(|frame| frame.render_widget(&*app, frame.area()))
+                .context("cannot draw")?;
+            dirty = false;
+            last_draw = Instant::now();
+        }
 
         if event::poll(POLL).context("cannot read the terminal")? {
+            dirty = true;
             for _ in 0..MAX_EVENTS_PER_TURN {
                 if let Event::Key(key) = event::read().context("cannot read the terminal")?
                     && let Some(action) = action_for(key, app.mode())
@@ -87,7 +96,10 @@ fn event_loop(
 
         for _ in 0..MAX_REPORTS_PER_TURN {
             match worker.try_recv() {
-                Some(report) => app.update(Action::Report(report)),
+                Some(report) => {
+                    app.update(Action::Report(report));
+                    dirty = true;
+                }
                 None => break,
             }
         }

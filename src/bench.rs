@@ -894,8 +894,13 @@ fn thread_scaling(
         for (k, pool) in pools.iter().enumerate() {
             let threads = THREAD_COUNTS[k];
             bar.set_message(format!("chamber, {threads} thread(s), run {}", rep + 1));
-            let mut run = pool
-                .install(|| timed_steps(case, 1, steps))
+            // The snapshot (its summed-n pass included) is taken in the same pool.
+            let (run, snap) = pool
+                .install(|| -> anyhow::Result<(Stepped, Snapshot)> {
+                    let mut run = timed_steps(case, 1, steps)?;
+                    let snap = run.sim.snapshot();
+                    Ok((run, snap))
+                })
                 .with_context(|| format!("thread-scaling run at {threads} thread(s)"))?;
             say(
                 bar,
@@ -909,7 +914,7 @@ fn thread_scaling(
             particles = run.particles;
             done_steps = run.steps;
             measured[k].push((run.wall_s, run.cpu_s, run.pairs));
-            let snap = run.sim.snapshot();
+            drop(run);
             match &snapshots[k] {
                 None => snapshots[k] = Some(snap),
                 Some(first) => {
@@ -958,9 +963,8 @@ fn thread_scaling(
             identical: difference.is_none(),
         }));
     }
-    if let Some(&(wall, cpu_s, _)) = measured[0].iter().min_by(|a, b| a.0.total_cmp(&b.0))
-        && starved(wall, cpu_s)
-    {
+    let (wall, cpu_s, _) = best(0);
+    if starved(wall, cpu_s) {
         notes.push(format!(
             "{STARVED} in the best 1-thread run ({:.2} CPU s in {wall:.2} s): the speed-up is not reliable.",
             cpu_s.unwrap_or(0.0)

@@ -147,6 +147,11 @@ pub struct SchemeSection {
     pub mass_flux_in_energy: bool,
     pub mass_flux_field: MassFluxField,
     pub grad_h: bool,
+    /// Let the mass flux act between particles of different phases (the scheme as written).
+    /// `false` limits it to pairs of one phase: mass does not diffuse from a liquid into a gas
+    /// across their contact, which keeps stiff liquids from cavitating there (water-air, the
+    /// 2D liquid-gas chamber). Costs nothing.
+    pub mass_flux_between_phases: bool,
 }
 
 impl Default for SchemeSection {
@@ -162,6 +167,7 @@ impl Default for SchemeSection {
             mass_flux_in_energy: p.mass_flux_in_energy,
             mass_flux_field: p.mass_flux_field,
             grad_h: true,
+            mass_flux_between_phases: true,
         }
     }
 }

@@ -19,7 +19,7 @@
 //! Every formula is written so that a mirrored line gives the mirrored result to the bit, and a
 //! state with uniform `u` and `p` gives `u* = u`, `p* = p` exactly.
 
-use super::mixture::{Mixture, rho_c2, shock_slope};
+use super::mixture::CellMix;
 use super::sweep::{Edge, GHOSTS, LineMut, SweepError, Work, limit};
 
 /// Impedance iterations of the two-shock face solver after the acoustic start.
@@ -35,13 +35,12 @@ struct Side {
 }
 
 impl Side {
-    fn new(rho: f64, u: f64, p: f64, alpha: f64, mix: &Mixture) -> Side {
-        let (gg, pp) = (mix.big_g(alpha), mix.big_p(alpha));
+    fn new(rho: f64, u: f64, p: f64, cm: &CellMix) -> Side {
         Side {
             u,
             p,
-            z0: (rho * rho_c2(p, gg, pp)).sqrt(),
-            a: rho * shock_slope(gg),
+            z0: (rho * cm.rho_c2(p)).sqrt(),
+            a: rho * cm.shock_slope(),
         }
     }
 
@@ -89,21 +88,20 @@ fn star(l: &Side, r: &Side) -> (f64, f64) {
 
 /// Step 1: the half-step face states of every cell that borders a face of the line (the
 /// real cells and one ghost each side).
-pub(super) fn face_states(w: &mut Work, mix: &Mixture, dx: f64, dt: f64) {
+pub(super) fn face_states(w: &mut Work, dx: f64, dt: f64) {
     let n = w.n;
     let half = 0.5 * dt / dx;
     for k in 1..n + 2 * GHOSTS - 1 {
-        let (rho, u, p, alpha) = (w.rho[k], w.u[k], w.p[k], w.alpha[k]);
+        let (rho, u, p, cm) = (w.rho[k], w.u[k], w.p[k], w.mix[k]);
         let d_rho = limit(rho - w.rho[k - 1], w.rho[k + 1] - rho);
         let du = limit(u - w.u[k - 1], w.u[k + 1] - u);
         let dp = limit(p - w.p[k - 1], w.p[k + 1] - p);
-        let (gg, pp) = (mix.big_g(alpha), mix.big_p(alpha));
         let rho_h = rho - half * rho * du;
         let u_h = u - half * dp / rho;
-        let p_h = p - half * rho_c2(p, gg, pp) * du;
+        let p_h = p - half * cm.rho_c2(p) * du;
         let (lr, lu, lp) = (rho_h - 0.5 * d_rho, u_h - 0.5 * du, p_h - 0.5 * dp);
         let (rr, ru, rp) = (rho_h + 0.5 * d_rho, u_h + 0.5 * du, p_h + 0.5 * dp);
-        let ok = lr > 0.0 && rr > 0.0 && rho_c2(lp, gg, pp) > 0.0 && rho_c2(rp, gg, pp) > 0.0;
+        let ok = lr > 0.0 && rr > 0.0 && cm.rho_c2(lp) > 0.0 && cm.rho_c2(rp) > 0.0;
         if ok {
             (w.lrho[k], w.lu[k], w.lp[k]) = (lr, lu, lp);
             (w.rrho[k], w.ru[k], w.rp[k]) = (rr, ru, rp);
@@ -116,12 +114,12 @@ pub(super) fn face_states(w: &mut Work, mix: &Mixture, dx: f64, dt: f64) {
 
 /// Step 2: `u*`, `p*` at every face; a wall face sees the mirror of its inner side, so
 /// `u* = 0` there (set exactly: walls do no work).
-pub(super) fn face_solutions(w: &mut Work, mix: &Mixture, edges: [Edge; 2]) {
+pub(super) fn face_solutions(w: &mut Work, edges: [Edge; 2]) {
     let n = w.n;
     for f in 0..=n {
         let (kl, kr) = (f + GHOSTS - 1, f + GHOSTS);
-        let mut l = Side::new(w.rrho[kl], w.ru[kl], w.rp[kl], w.alpha[kl], mix);
-        let mut r = Side::new(w.lrho[kr], w.lu[kr], w.lp[kr], w.alpha[kr], mix);
+        let mut l = Side::new(w.rrho[kl], w.ru[kl], w.rp[kl], &w.mix[kl]);
+        let mut r = Side::new(w.lrho[kr], w.lu[kr], w.lp[kr], &w.mix[kr]);
         let wall = (f == 0 && edges[0] == Edge::Wall) || (f == n && edges[1] == Edge::Wall);
         if f == 0 && edges[0] == Edge::Wall {
             l = r.mirror();
@@ -140,7 +138,6 @@ pub(super) fn face_solutions(w: &mut Work, mix: &Mixture, edges: [Edge; 2]) {
 pub(super) fn update(
     w: &mut Work,
     line: &LineMut<'_>,
-    mix: &Mixture,
     dx: f64,
     dt: f64,
 ) -> Result<f64, SweepError> {
@@ -164,11 +161,13 @@ pub(super) fn update(
             });
         }
         let u = mom / m;
-        let rho = m / vol;
-        let rho_e = (energy - 0.5 * (mom * u + mt * w.ut[k])) / vol;
+        let inv_vol = 1.0 / vol;
+        let rho = m * inv_vol;
+        let rho_e = (energy - 0.5 * (mom * u + mt * w.ut[k])) * inv_vol;
         let alpha = w.alpha[k];
-        let p = mix.pressure(rho_e, alpha);
-        let rc2 = rho_c2(p, mix.big_g(alpha), mix.big_p(alpha));
+        let cm = &w.mix[k];
+        let p = cm.pressure(rho_e);
+        let rc2 = cm.rho_c2(p);
         if !(rc2 > 0.0 && rc2.is_finite()) {
             return Err(SweepError {
                 cell: i,
@@ -193,15 +192,17 @@ pub(super) fn update(
 mod tests {
     use super::*;
 
+    use crate::grid::mixture::Mixture;
+
     fn side(rho: f64, u: f64, p: f64) -> Side {
-        Side::new(rho, u, p, 1.0, &Mixture::new(&[(1.4, 0.0)]))
+        Side::new(rho, u, p, &CellMix::new(&Mixture::new(&[(1.4, 0.0)]), 1.0))
     }
 
     #[test]
     fn equal_sides_give_their_own_state_exactly() {
         let m = Mixture::new(&[(4.4, 6e8), (1.4, 0.0)]);
-        let l = Side::new(1000.0, 123.456, 1e9, 1.0, &m);
-        let r = Side::new(50.0, 123.456, 1e9, 0.0, &m);
+        let l = Side::new(1000.0, 123.456, 1e9, &CellMix::new(&m, 1.0));
+        let r = Side::new(50.0, 123.456, 1e9, &CellMix::new(&m, 0.0));
         assert_eq!(star(&l, &r), (123.456, 1e9));
     }
 

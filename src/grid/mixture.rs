@@ -83,12 +83,44 @@ pub fn rho_c2(p: f64, big_g: f64, big_p: f64) -> f64 {
     ((big_g + 1.0) * p + big_p) / big_g
 }
 
-/// `(gamma + 1) / 4 = 1/2 + 1/(4G)` of the mixture: a shock that changes the velocity by
-/// `du` carries the mass flux `W = rho (A |du| + sqrt(A^2 du^2 + c^2))` (Rankine-Hugoniot for
-/// a stiffened gas).
-#[inline]
-pub fn shock_slope(big_g: f64) -> f64 {
-    0.5 + 0.25 / big_g
+/// The constants of one cell's mixture, with `1/G` (the sweeps divide by `G` often).
+#[derive(Debug, Clone, Copy)]
+pub struct CellMix {
+    pub g: f64,
+    pub p: f64,
+    pub inv_g: f64,
+}
+
+impl CellMix {
+    #[inline]
+    pub fn new(mix: &Mixture, alpha: f64) -> CellMix {
+        let g = mix.big_g(alpha);
+        CellMix {
+            g,
+            p: mix.big_p(alpha),
+            inv_g: 1.0 / g,
+        }
+    }
+
+    /// Pressure from internal energy per unit volume.
+    #[inline]
+    pub fn pressure(&self, rho_e: f64) -> f64 {
+        (rho_e - self.p) * self.inv_g
+    }
+
+    /// `rho c^2` at pressure `p`.
+    #[inline]
+    pub fn rho_c2(&self, p: f64) -> f64 {
+        ((self.g + 1.0) * p + self.p) * self.inv_g
+    }
+
+    /// `(gamma + 1) / 4 = 1/2 + 1/(4G)` of the mixture: a shock that changes the velocity by
+    /// `du` carries the mass flux `W = rho (A |du| + sqrt(A^2 du^2 + c^2))` (Rankine-Hugoniot
+    /// for a stiffened gas).
+    #[inline]
+    pub fn shock_slope(&self) -> f64 {
+        0.5 + 0.25 * self.inv_g
+    }
 }
 
 #[cfg(test)]

@@ -59,7 +59,7 @@ use solve::{Cons, RunStats};
 pub const SOLVER_VERSION: u32 = 1;
 /// Courant number of the time step (of one 1D sweep: the Lagrangian step and the remap are each
 /// stable to about 1).
-pub const DEFAULT_CFL: f64 = 0.5;
+pub const DEFAULT_CFL: f64 = 0.8;
 /// Cells per unit length of a 1D reference when neither the case nor the command line says.
 pub const DEFAULT_CELLS_1D: usize = 3200;
 /// Cells per unit length of a 2D reference when neither the case nor the command line says.

@@ -8,7 +8,7 @@
 //! (or its other end when periodic), so a wall face sees its own mirrored state: `u* = 0`
 //! there exactly and no remap flux crosses it.
 
-use super::mixture::{Mixture, rho_c2};
+use super::mixture::{CellMix, Mixture};
 use super::{lagrange, remap};
 
 /// Ghost cells at each end of a line (the limited slopes of the cells next to an end need one
@@ -57,6 +57,8 @@ pub struct Work {
     pub(super) ut: Vec<f64>,
     pub(super) p: Vec<f64>,
     pub(super) alpha: Vec<f64>,
+    /// Each cell's mixture constants (fixed through the Lagrangian phase).
+    pub(super) mix: Vec<CellMix>,
     /// Cell widths (all `dx` at the start, moved after the Lagrangian phase).
     pub(super) vol: Vec<f64>,
     // The Lagrangian phase's face states of each cell at the half step: left and right face.
@@ -101,6 +103,14 @@ impl Work {
             ut: c(),
             p: c(),
             alpha: c(),
+            mix: vec![
+                CellMix {
+                    g: 1.0,
+                    p: 0.0,
+                    inv_g: 1.0
+                };
+                n + 2 * GHOSTS
+            ],
             vol: c(),
             lrho: c(),
             lu: c(),
@@ -153,6 +163,21 @@ pub(super) fn fill_ghosts(v: &mut [f64], n: usize, edges: [Edge; 2], sign: f64) 
     }
 }
 
+/// [`fill_ghosts`] for the cells' mixture constants (even about a wall).
+fn fill_ghost_mix(v: &mut [CellMix], n: usize, edges: [Edge; 2]) {
+    let g = GHOSTS;
+    for k in 0..g {
+        v[g - 1 - k] = match edges[0] {
+            Edge::Wall => v[g + k],
+            Edge::Periodic => v[g + n - 1 - k],
+        };
+        v[g + n + k] = match edges[1] {
+            Edge::Wall => v[g + n - 1 - k],
+            Edge::Periodic => v[g + k],
+        };
+    }
+}
+
 /// One ALE sweep of `dt` along the line: Lagrangian phase, then remap onto the fixed cells
 /// of width `dx`. Returns the impulse the walls gave the line, `dt (p*_left - p*_right)`
 /// (per unit cross-section, along the line): what the line's momentum changed by.
@@ -179,14 +204,15 @@ pub fn sweep(
         let ut = line.mt[i] / rho;
         let rho_e = line.en[i] - 0.5 * (line.mn[i] * u + line.mt[i] * ut);
         let alpha = line.alpha[i];
-        let p = mix.pressure(rho_e, alpha);
+        let cm = CellMix::new(mix, alpha);
+        let p = cm.pressure(rho_e);
         if !(rho > 0.0 && rho.is_finite()) {
             return Err(SweepError {
                 cell: i,
                 what: format!("density {rho:e} is not positive"),
             });
         }
-        let rc2 = rho_c2(p, mix.big_g(alpha), mix.big_p(alpha));
+        let rc2 = cm.rho_c2(p);
         if !(rc2 > 0.0 && rc2.is_finite()) {
             return Err(SweepError {
                 cell: i,
@@ -200,16 +226,18 @@ pub fn sweep(
         w.ut[g + i] = ut;
         w.p[g + i] = p;
         w.alpha[g + i] = alpha;
+        w.mix[g + i] = cm;
     }
     fill_ghosts(&mut w.rho, n, edges, 1.0);
     fill_ghosts(&mut w.u, n, edges, -1.0);
     fill_ghosts(&mut w.ut, n, edges, 1.0);
     fill_ghosts(&mut w.p, n, edges, 1.0);
     fill_ghosts(&mut w.alpha, n, edges, 1.0);
+    fill_ghost_mix(&mut w.mix, n, edges);
 
-    lagrange::face_states(w, mix, dx, dt);
-    lagrange::face_solutions(w, mix, edges);
-    let impulse = lagrange::update(w, &line, mix, dx, dt)?;
+    lagrange::face_states(w, dx, dt);
+    lagrange::face_solutions(w, edges);
+    let impulse = lagrange::update(w, &line, dx, dt)?;
     remap::remap(w, line, edges, mix, dx, dt);
     Ok(impulse)
 }

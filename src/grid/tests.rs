@@ -261,9 +261,9 @@ fn conservation_2d_closed_box() {
         let g = solve_2d(&case, 10, false, &mut |_| {}).unwrap();
         assert_conserved(&g.info.conservation, &format!("chamber {extra:?}"));
         if !extra.is_empty() {
-            // The square's waves reached the walls, which pushed back.
+            // The square's waves reached the right wall, which pushed back.
             let imp = g.info.conservation.wall_impulse;
-            assert!(imp[0].abs() > 1e-3 && imp[1].abs() > 1e-3, "{imp:?}");
+            assert!(imp[0] < -1e-2, "{imp:?}");
         } else {
             // Symmetric: the total momentum stays zero (to round-off) by itself.
             let m = g.info.conservation.last.momentum;
@@ -509,4 +509,68 @@ fn measure_speed() {
     let s = t0.elapsed().as_secs_f64();
     let cells = (g.nx * g.ny) as f64;
     eprintln!("2D 40 full: {} steps {s:.3} s, {:.1} ns per cell-step ({} threads)", g.info.steps, s * 1e9 / (g.info.steps as f64 * cells), rayon::current_num_threads());
+}
+
+#[test]
+#[ignore = "writes profiles to /tmp for a look"]
+fn dump_profiles() {
+    for (name, n) in [("air-air.toml", 400), ("liquid-gas.toml", 400)] {
+        let case = load(name, &[]);
+        let ex = exact_reference(&case).unwrap().unwrap();
+        let g = solve_1d(&case, n, &mut |_| {}).unwrap();
+        let mut s = String::from("x,rho,u,p,e,alpha,rho_x,u_x,p_x,e_x\n");
+        for i in 0..g.x.len() {
+            let e = ex.at(g.x[i], g.t);
+            s += &format!("{},{},{},{},{},{},{},{},{},{}\n", g.x[i], g.rho[i], g.u[i], g.p[i], g.e[i], g.alpha[i], e[0], e[1], e[2], e[3]);
+        }
+        std::fs::write(format!("/tmp/grid-{name}.csv"), s).unwrap();
+    }
+}
+
+#[test]
+#[ignore = "robustness probe on the hard cases"]
+fn probe_hard() {
+    for name in ["leblanc", "liquid-gas-1e4", "one-two-three", "strong-blast", "water-air"] {
+        let case = Case::load(&case_path(&format!("hard/{name}.toml")), &[]).unwrap();
+        let ex = exact_reference(&case).ok().flatten();
+        for n in [100, 400, 1600] {
+            match solve_1d(&case, n, &mut |_| {}) {
+                Ok(g) => {
+                    let l1 = ex.as_ref().map(|ex| {
+                        let (mut s, mut m) = (0.0, 0.0f64);
+                        let mut cnt = 0;
+                        for i in 0..g.x.len() {
+                            if g.x[i] < 0.0 || g.x[i] > 1.0 && name == "one-two-three" { continue; }
+                            let e = ex.at(g.x[i], g.t)[0];
+                            s += (g.rho[i] - e).abs(); m = m.max(e.abs()); cnt += 1;
+                        }
+                        s / cnt as f64 / m
+                    });
+                    eprintln!("{name} {n}: ok, {} steps, scaled L1(rho) {l1:?}, drift {:?}", g.info.steps, g.info.conservation.drift());
+                }
+                Err(e) => eprintln!("{name} {n}: FAILED {e:#}"),
+            }
+        }
+    }
+}
+
+#[test]
+#[ignore = "the chamber to t = 0.5 at 50..400 per unit (minutes)"]
+fn probe_chamber_full_time() {
+    let case = load("chamber-air-air.toml", &[]);
+    let mut prev: Option<Grid2D> = None;
+    for n in [50, 100, 200, 400] {
+        let t0 = std::time::Instant::now();
+        let g = solve_2d(&case, n, true, &mut |_| {}).unwrap();
+        let s = t0.elapsed().as_secs_f64();
+        let d = prev.as_ref().map(|p| axis_difference(p, &g));
+        eprintln!("chamber t=0.5 quarter {n}: {} steps, {s:.1} s wall, axis L1(rho) vs previous {d:?}, drift {:?}", g.info.steps, g.info.conservation.drift());
+        let (x, f) = g.axis_profile();
+        let mut csv = String::from("x,rho,u,p,e\n");
+        for i in 0..x.len() {
+            csv += &format!("{},{},{},{},{}\n", x[i], f[0][i], f[1][i], f[2][i], f[3][i]);
+        }
+        std::fs::write(format!("/tmp/chamber-axis-{n}.csv"), csv).unwrap();
+        prev = Some(g);
+    }
 }

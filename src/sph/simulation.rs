@@ -37,6 +37,7 @@ struct Packed<V> {
     p: f64,
     /// `P / (Omega n^2)`.
     p_term: f64,
+    phase: u8,
 }
 
 /// Rates of one particle.
@@ -73,6 +74,8 @@ pub enum DtPolicy {
 #[derive(Debug, Clone)]
 pub struct Setup {
     pub dim: usize,
+    /// Whether the mass flux acts across a contact of two phases.
+    pub mass_flux_between_phases: bool,
     pub dx: f64,
     pub eta: f64,
     pub grad_h: bool,
@@ -191,6 +194,7 @@ impl<V: Vector> Simulation<V> {
         };
         let setup = Setup {
             dim,
+            mass_flux_between_phases: case.scheme.mass_flux_between_phases,
             dx,
             eta: case.kernel.eta,
             grad_h: case.scheme.grad_h,
@@ -469,6 +473,7 @@ impl<V: Vector> Simulation<V> {
                 e,
                 p,
                 p_term: 0.0,
+                phase: self.phase[i],
             });
             if !(n.is_finite() && n > 0.0 && e.is_finite() && c2.is_finite() && c2 > 0.0)
                 || !self.x[i].is_finite()
@@ -551,6 +556,7 @@ impl<V: Vector> Simulation<V> {
         let cond_on = params.conductivity_on();
         let flux_rho = params.mass_flux_field == MassFluxField::Rho;
         let flux_in_energy = params.mass_flux_in_energy && flux_on;
+        let flux_across = self.setup.mass_flux_between_phases;
         let body = |i: usize| -> Rates<V> {
             let pi = packed[i];
             let omega_i = omega[i];
@@ -585,7 +591,7 @@ impl<V: Vector> Simulation<V> {
                 if w < 0.0 {
                     let fbar = 0.5 * (f_i + f_j);
                     let cbar = 0.5 * (pi.c + pj.c);
-                    if flux_on {
+                    if flux_on && (flux_across || pi.phase == pj.phase) {
                         let vs = signal::vsig(params.alpha_rho, params.beta_rho, cbar, w);
                         let nbar = 0.5 * (pi.n + pj.n);
                         flux += if flux_rho {

@@ -23,21 +23,20 @@ pub fn frame_fields(dim: usize) -> Vec<String> {
     f.iter().map(|s| s.to_string()).collect()
 }
 
-/// What a recording is called and shows.
-pub fn run_info(case_name: &str, sim: &AnySimulation, has_exact: bool) -> RunInfo {
-    let s = sim.setup();
+/// What a recording of a case (with its current parameters) is called and shows.
+pub fn run_info(case: &crate::case::Case) -> RunInfo {
     RunInfo {
         app_id: "sphview".into(),
-        case_name: case_name.to_string(),
+        case_name: case.name.clone(),
         params_label: format!(
             "{} res={} eta={}",
-            sim.params().label(),
-            (1.0 / s.dx).round(),
-            s.eta
+            case.params().label(),
+            case.resolution.per_unit_length,
+            case.kernel.eta
         ),
-        dim: sim.dim() as u8,
-        has_exact,
-        fields: frame_fields(sim.dim()),
+        dim: case.dim,
+        has_exact: case.reference.kind == crate::case::ReferenceKind::Exact,
+        fields: frame_fields(case.dim as usize),
     }
 }
 
@@ -58,7 +57,9 @@ fn exact_profile(exact: &Exact, t: f64) -> ExactProfile {
 /// centred on the origin), sorted by x.
 pub fn axis_indices(s: &Snapshot, dx: f64) -> Vec<usize> {
     let mut idx: Vec<usize> = (0..s.len())
-        .filter(|&i| !s.boundary[i] && s.x[i] >= 0.0 && s.y[i] >= -1e-9 * dx && s.y[i] < dx * (1.0 - 1e-9))
+        .filter(|&i| {
+            !s.boundary[i] && s.x[i] >= 0.0 && s.y[i] >= -1e-9 * dx && s.y[i] < dx * (1.0 - 1e-9)
+        })
         .collect();
     idx.sort_by(|&a, &b| s.x[a].total_cmp(&s.x[b]));
     idx

@@ -25,13 +25,18 @@ Examples:
   sphview --headless --case cases/liquid-gas.toml --save lg.rrd
                                             headless, recording to lg.rrd (open it with `rerun lg.rrd`)
 
+  sphview bench --quick                     a short speed-against-error ladder into bench/
+  sphview bench                             the full ladders (the 2D chamber at 100 per unit takes minutes)
+
 Exit codes: 0 done, 1 a [validate] threshold failed, 2 bad input, 3 blow-up, 130 interrupted.";
 
 /// Explore number-density SPH shock physics: a steerable solver, a terminal UI and Rerun
 /// recordings.
 #[derive(Parser, Debug)]
-#[command(name = "sphview", version, about, after_help = EXAMPLES)]
+#[command(name = "sphview", version, about, after_help = EXAMPLES, args_conflicts_with_subcommands = true)]
 struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
     /// Case file (TOML); see cases/.
     #[arg(long, value_name = "FILE", default_value = "cases/air-air.toml")]
     case: PathBuf,
@@ -68,6 +73,12 @@ struct Cli {
     /// No progress bar.
     #[arg(long, short)]
     quiet: bool,
+}
+
+#[derive(clap::Subcommand, Debug)]
+enum Command {
+    /// Speed against error: resolution ladders, thread and size scaling, CSV, SVG and a report.
+    Bench(sphview::bench::BenchArgs),
 }
 
 fn main() -> ExitCode {
@@ -123,6 +134,13 @@ fn sinks(cli: &Cli, default_file: Option<PathBuf>) -> Vec<Sink> {
 }
 
 fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    match &cli.command {
+        Some(Command::Bench(args)) => {
+            sphview::bench::run(args)?;
+            return Ok(ExitCode::SUCCESS);
+        }
+        None => {}
+    }
     let case = Case::load(&cli.case, &cli.set)?;
     if cli.headless {
         return run_headless(&cli, &case);
@@ -175,35 +193,49 @@ fn run_headless(cli: &Cli, case: &Case) -> anyhow::Result<ExitCode> {
     let opts = RunOptions {
         out_dir: Some(out_dir.clone()),
         progress: !cli.quiet,
-        stop: Some(stop),
+        stop: Some(stop.clone()),
+    };
+    let print = |res: &headless::RunResult| {
+        print!("{}", headless::table(&res.summary));
+        println!(
+            "  wrote {}/profiles.csv and summary.json",
+            out_dir.display()
+        );
     };
     let sinks = sinks(cli, None);
     let res = if sinks.is_empty() {
-        headless::run(case, &opts, &mut NoObserver)?
+        let res = headless::run(case, &opts, &mut NoObserver)?;
+        print(&res);
+        res
     } else {
         // A headless recording must not lose frames to a full queue: give it room.
         let ropts = RecorderOptions {
             sinks,
             queue_frames: 64,
         };
-        let probe = sphview::sph::AnySimulation::new(case)?;
-        let info = frames::run_info(
-            &case.name,
-            &probe,
-            case.reference.kind == sphview::case::ReferenceKind::Exact,
-        );
-        drop(probe);
-        let mut obs = RecordObserver::new(Recorder::start(&ropts, &info)?, case);
+        let recorder = Recorder::start(&ropts, &frames::run_info(case))?;
+        let mut obs = RecordObserver::new(recorder, case);
+        if let Some(url) = obs.recorder.web_url() {
+            eprintln!("web viewer: {url}");
+        }
         let res = headless::run(case, &opts, &mut obs);
+        if let Ok(r) = &res {
+            print(r);
+        }
+        if let Some(url) = obs.recorder.web_url()
+            && res.is_ok()
+            && !stop.load(Ordering::Relaxed)
+        {
+            // The viewer lives as long as this process: keep it up until asked to stop.
+            eprintln!("the run is over; the web viewer stays up at {url}: press Ctrl-C to stop");
+            while !stop.load(Ordering::Relaxed) {
+                std::thread::sleep(std::time::Duration::from_millis(100));
+            }
+        }
         let s = obs.recorder.finish()?;
         report_recordings(&s.files, s.frames_written, s.frames_dropped);
         res?
     };
-    print!("{}", headless::table(&res.summary));
-    println!(
-        "  wrote {}/profiles.csv and summary.json",
-        out_dir.display()
-    );
     Ok(match res.summary.status {
         Status::BlowUp => ExitCode::from(3),
         Status::Interrupted => ExitCode::from(130),

@@ -230,7 +230,7 @@ pub fn spawn_with_fault(
     let run = Run::new(case)?;
     let recorder = match recorder {
         Some(opts) => {
-            let info = frames::run_info(&run.case.name, &run.sim, run.exact.is_some());
+            let info = frames::run_info(&run.case);
             Some(Recorder::start(&opts, &info)?)
         }
         None => None,
@@ -377,8 +377,7 @@ impl Worker {
         self.last_frame = None;
         self.speed = Speed::new();
         if let Some(rec) = &mut self.recorder {
-            let info =
-                frames::run_info(&self.run.case.name, &self.run.sim, self.run.exact.is_some());
+            let info = frames::run_info(&self.run.case);
             if let Err(e) = rec.next_run(&info) {
                 let msg = format!("recording: could not start a new recording: {e}");
                 self.send(Report::Log(msg));

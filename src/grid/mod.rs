@@ -57,8 +57,10 @@ use solve::{Cons, RunStats};
 /// Version of the solver, part of every cache key: change it whenever a change to the solver
 /// changes its results.
 pub const SOLVER_VERSION: u32 = 1;
-/// Courant number of the time step (of one 1D sweep: the Lagrangian step and the remap are each
-/// stable to about 1).
+/// Courant number of the time step, `dt max(|u|, |v|) + c) / dx` (each 1D sweep's Lagrangian
+/// step and remap are stable to about 1). 0.8 is more accurate than 0.5 (the remap diffuses
+/// less at larger Courant numbers: air-air L1(rho) -8 % at every resolution) and ran every
+/// case in `cases/` and `cases/hard/` (Leblanc, water-air, 123, strong blast).
 pub const DEFAULT_CFL: f64 = 0.8;
 /// Cells per unit length of a 1D reference when neither the case nor the command line says.
 pub const DEFAULT_CELLS_1D: usize = 3200;
@@ -363,6 +365,17 @@ pub fn solve_2d(
     quarter: bool,
     progress: &mut dyn FnMut(f64),
 ) -> anyhow::Result<Grid2D> {
+    solve_2d_with(case, cells_per_unit, quarter, true, progress)
+}
+
+/// [`solve_2d`], with the x <-> y shortcut of `solve::run_2d` on or off.
+fn solve_2d_with(
+    case: &Case,
+    cells_per_unit: usize,
+    quarter: bool,
+    shortcut: bool,
+    progress: &mut dyn FnMut(f64),
+) -> anyhow::Result<Grid2D> {
     if case.dim != 2 {
         anyhow::bail!("{}: dim = {}: solve_2d needs a 2D case", case.file(), case.dim);
     }
@@ -391,6 +404,7 @@ pub fn solve_2d(
         [[Edge::Wall; 2]; 2],
         case.time.t_end,
         DEFAULT_CFL,
+        shortcut,
         progress,
     )?;
     let [rho, u, v, p, e, alpha] = state.primitives(&mix);

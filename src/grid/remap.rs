@@ -76,13 +76,15 @@ pub(super) fn remap(
         w.f_a[f] = delta * alpha;
     }
 
-    let inv_dx = 1.0 / dx;
+    // Divided by dx, not multiplied by 1/dx: the contents are `rho dx` again next sweep, and
+    // `(c / dx) dx` rounds without bias where `(c (1/dx)) dx` drifts by the same factor
+    // every step (a mass drift of 1e-14 over a few thousand steps).
     for i in 0..n {
         let k = i + g;
-        line.rho[i] = (w.mass[i] + w.f_m[i] - w.f_m[i + 1]) * inv_dx;
-        line.mn[i] = (w.mom_n[i] + w.f_mn[i] - w.f_mn[i + 1]) * inv_dx;
-        line.mt[i] = (w.mom_t[i] + w.f_mt[i] - w.f_mt[i + 1]) * inv_dx;
-        line.en[i] = (w.energy[i] + w.f_e[i] - w.f_e[i + 1]) * inv_dx;
-        line.alpha[i] = (w.alpha[k] * w.vol[k] + w.f_a[i] - w.f_a[i + 1]) * inv_dx;
+        line.rho[i] = (w.mass[i] + w.f_m[i] - w.f_m[i + 1]) / dx;
+        line.mn[i] = (w.mom_n[i] + w.f_mn[i] - w.f_mn[i + 1]) / dx;
+        line.mt[i] = (w.mom_t[i] + w.f_mt[i] - w.f_mt[i + 1]) / dx;
+        line.en[i] = (w.energy[i] + w.f_e[i] - w.f_e[i + 1]) / dx;
+        line.alpha[i] = (w.alpha[k] * w.vol[k] + w.f_a[i] - w.f_a[i + 1]) / dx;
     }
 }

@@ -47,9 +47,11 @@ impl Cons {
         self.rho.len()
     }
 
-    /// Totals over the mesh, summed in cell order, each cell of volume `cell`.
+    /// Totals over the mesh, each cell of volume `cell`; compensated sums in cell order, so
+    /// that a drift of 1e-14 is the scheme's and not the sum's (a plain sum of 1e6 cells
+    /// rounds at 1e-13).
     pub fn totals(&self, cell: f64) -> Totals {
-        let sum = |v: &[f64]| v.iter().sum::<f64>() * cell;
+        let sum = |v: &[f64]| neumaier_sum(v) * cell;
         Totals {
             mass: sum(&self.rho),
             momentum: [sum(&self.mx), sum(&self.my)],
@@ -86,6 +88,21 @@ impl Cons {
         }
         out
     }
+}
+
+/// Neumaier's compensated sum (Kahan-Babuska), in slice order.
+fn neumaier_sum(v: &[f64]) -> f64 {
+    let (mut sum, mut comp) = (0.0f64, 0.0f64);
+    for &x in v {
+        let t = sum + x;
+        if sum.abs() >= x.abs() {
+            comp += (sum - t) + x;
+        } else {
+            comp += (x - t) + sum;
+        }
+        sum = t;
+    }
+    sum + comp
 }
 
 /// What a run did, beside its final state.
@@ -261,8 +278,27 @@ fn mean(a: &Cons, b: &Cons, out: &mut Cons) {
     one(&a.alpha, &b.alpha, &mut out.alpha);
 }
 
+/// Whether the state equals its transpose to the bit (momenta swapped).
+fn is_transpose_symmetric(c: &Cons, nx: usize, ny: usize) -> bool {
+    if nx != ny {
+        return false;
+    }
+    (0..ny).into_par_iter().all(|j| {
+        (0..j).all(|i| {
+            let (a, b) = (j * nx + i, i * nx + j);
+            c.rho[a] == c.rho[b]
+                && c.mx[a] == c.my[b]
+                && c.my[a] == c.mx[b]
+                && c.en[a] == c.en[b]
+                && c.alpha[a] == c.alpha[b]
+        }) && c.mx[j * nx + j] == c.my[j * nx + j]
+    })
+}
+
 /// Runs a row-major `nx x ny` mesh of square cells `dx` to `t_end`; `edges[0]` bounds the rows
-/// (x), `edges[1]` the columns (y).
+/// (x), `edges[1]` the columns (y). With `shortcut`, a step from a state symmetric under
+/// x <-> y to the bit sweeps once in each direction instead of twice (same result, to the
+/// bit; the tests compare the two).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn run_2d(
     state: &mut Cons,
@@ -273,6 +309,7 @@ pub(crate) fn run_2d(
     edges: [[Edge; 2]; 2],
     t_end: f64,
     cfl: f64,
+    shortcut: bool,
     progress: &mut dyn FnMut(f64),
 ) -> anyhow::Result<RunStats> {
     let cell = dx * dx;
@@ -292,17 +329,27 @@ pub(crate) fn run_2d(
                 sweep_error(e, &format!("{what} {row}"), t, steps)
             }
         };
-        // Y(X(U)).
-        a.copy_from(state);
-        let ix_a = sweep_rows(&mut a, nx, dx, dt, mix, edges[0]).map_err(err("row"))?;
-        transpose(&a, nx, ny, &mut at);
-        let iy_a = sweep_rows(&mut at, ny, dx, dt, mix, edges[1]).map_err(err("column"))?;
-        transpose(&at, ny, nx, &mut a);
+        // With T the transpose and S the row sweeps, X(Y(U)) = S(T(S(T(U)))) and
+        // Y(X(U)) = T(S(T(S(U)))). When U = T(U) to the bit the second is T of the first,
+        // and half the work gives the same bits.
+        let symmetric = shortcut && edges[0] == edges[1] && is_transpose_symmetric(state, nx, ny);
         // X(Y(U)).
         transpose(state, nx, ny, &mut bt);
         let iy_b = sweep_rows(&mut bt, ny, dx, dt, mix, edges[1]).map_err(err("column"))?;
         transpose(&bt, ny, nx, &mut b);
         let ix_b = sweep_rows(&mut b, nx, dx, dt, mix, edges[0]).map_err(err("row"))?;
+        let (ix_a, iy_a) = if symmetric {
+            transpose(&b, nx, ny, &mut a);
+            (iy_b, ix_b)
+        } else {
+            // Y(X(U)).
+            a.copy_from(state);
+            let ix_a = sweep_rows(&mut a, nx, dx, dt, mix, edges[0]).map_err(err("row"))?;
+            transpose(&a, nx, ny, &mut at);
+            let iy_a = sweep_rows(&mut at, ny, dx, dt, mix, edges[1]).map_err(err("column"))?;
+            transpose(&at, ny, nx, &mut a);
+            (ix_a, iy_a)
+        };
         mean(&a, &b, state);
         impulse[0] += 0.5 * (ix_a + ix_b) * dx;
         impulse[1] += 0.5 * (iy_a + iy_b) * dx;

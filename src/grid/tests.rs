@@ -80,12 +80,12 @@ fn air_air_converges_to_the_exact_solution() {
         "air-air.toml",
         false,
         &[
-            (100, 7.8e-3),
-            (200, 4.3e-3),
-            (400, 2.35e-3),
-            (800, 1.34e-3),
-            (1600, 7.5e-4),
-            (3200, 4.35e-4),
+            (100, 7.1e-3),
+            (200, 3.95e-3),
+            (400, 2.15e-3),
+            (800, 1.23e-3),
+            (1600, 6.9e-4),
+            (3200, 4.0e-4),
         ],
     );
 }
@@ -97,12 +97,12 @@ fn liquid_gas_converges_to_the_exact_solution() {
         "liquid-gas.toml",
         true,
         &[
-            (100, 1.06e-2),
-            (200, 6.3e-3),
-            (400, 3.65e-3),
-            (800, 2.13e-3),
-            (1600, 1.27e-3),
-            (3200, 7.6e-4),
+            (100, 1.0e-2),
+            (200, 6.0e-3),
+            (400, 3.5e-3),
+            (800, 2.05e-3),
+            (1600, 1.22e-3),
+            (3200, 7.3e-4),
         ],
     );
 }
@@ -185,7 +185,7 @@ fn uniform_interface_stays_uniform_2d() {
         }
     }
     let t_end = 1.0 / vel[0];
-    run_2d(&mut c, n, n, dx, &mix, [[Edge::Periodic; 2]; 2], t_end, DEFAULT_CFL, &mut |_| {})
+    run_2d(&mut c, n, n, dx, &mix, [[Edge::Periodic; 2]; 2], t_end, DEFAULT_CFL, true, &mut |_| {})
         .unwrap();
     let [_, u, v, p, _, _] = c.primitives(&mix);
     let (dp, du, dv) = (
@@ -201,11 +201,11 @@ fn uniform_interface_stays_uniform_2d() {
 fn assert_conserved(c: &Conservation, what: &str) {
     let d = c.drift();
     eprintln!("{what}: drift {d:?}");
-    assert!(d.mass.abs() < 1e-13, "{what}: mass drift {:.3e}", d.mass);
-    assert!(d.energy.abs() < 1e-13, "{what}: energy drift {:.3e}", d.energy);
+    assert!(d.mass.abs() < 1e-14, "{what}: mass drift {:.3e}", d.mass);
+    assert!(d.energy.abs() < 1e-14, "{what}: energy drift {:.3e}", d.energy);
     for k in 0..2 {
         assert!(
-            d.momentum[k].abs() < 1e-13,
+            d.momentum[k].abs() < 1e-14,
             "{what}: momentum {k} drift net of the walls' impulse {:.3e}",
             d.momentum[k]
         );
@@ -305,10 +305,15 @@ fn chamber_converges_with_resolution() {
     }
 }
 
+/// The mean of the two sweep orders keeps x <-> y symmetry to the bit (checked with the
+/// symmetric shortcut off, so that both orders are computed).
 #[test]
 fn chamber_is_symmetric_under_x_y_swap() {
     let case = load("chamber-air-air.toml", &["time.t_end=0.2"]);
-    let g = solve_2d(&case, 20, false, &mut |_| {}).unwrap();
+    let g = solve_2d_with(&case, 20, false, false, &mut |_| {}).unwrap();
+    let fast = solve_2d_with(&case, 20, false, true, &mut |_| {}).unwrap();
+    assert!(same_fields(&g, &fast), "the symmetric shortcut changed the result");
+    assert_eq!(g.info.conservation, fast.info.conservation);
     assert_eq!(g.nx, g.ny);
     let n = g.nx;
     let mut worst = 0.0f64;
@@ -572,5 +577,90 @@ fn probe_chamber_full_time() {
         }
         std::fs::write(format!("/tmp/chamber-axis-{n}.csv"), csv).unwrap();
         prev = Some(g);
+    }
+}
+
+/// A small-amplitude smooth wave on a moving periodic background: an acoustic wave running at
+/// `u0 + c` plus an entropy (density) wave riding at `u0`, both exact to O(eps^2) by linear
+/// theory. Returns the L1 error of rho divided by the amplitude, in 1D (`diag = false`, along
+/// x) or 2D (along the diagonal of a periodic square, through both sweeps).
+fn smooth_wave_error(n: usize, diag: bool) -> f64 {
+    let gamma = 1.4;
+    let mix = Mixture::new(&[(gamma, 0.0)]);
+    let (rho0, p0, u0, eps) = (1.0, 1.0, 0.5, 1e-6);
+    let c = (gamma * p0 / rho0).sqrt();
+    let k = 2.0 * std::f64::consts::PI;
+    let dx = 1.0 / n as f64;
+    // Along the diagonal the phase is k (x + y): the wave's direction is (1, 1)/sqrt(2) and
+    // its wavelength 1/sqrt(2); the background moves along it too.
+    let (dirs, speed_factor): (Vec<f64>, f64) = if diag {
+        (vec![1.0 / 2f64.sqrt(); 2], 2f64.sqrt())
+    } else {
+        (vec![1.0, 0.0], 1.0)
+    };
+    let state = |x: f64, y: f64, t: f64| {
+        let phase = |s: f64| k * (x + if diag { y } else { 0.0 } - speed_factor * s * t);
+        let a = eps * phase(u0 + c).sin();
+        let en = eps * phase(u0).sin();
+        let rho = rho0 * (1.0 + a) + rho0 * en;
+        let un = u0 + c * a;
+        let p = p0 + rho0 * c * c * a;
+        (rho, [un * dirs[0], un * dirs[1]], p)
+    };
+    let cell = |x: f64, y: f64| {
+        let (rho, v, p) = state(x, y, 0.0);
+        [
+            rho,
+            rho * v[0],
+            rho * v[1],
+            mix.rho_e(p, 1.0) + 0.5 * rho * (v[0] * v[0] + v[1] * v[1]),
+            1.0,
+        ]
+    };
+    let t_end = 0.25;
+    if diag {
+        let mut st = Cons::zeros(n * n);
+        for j in 0..n {
+            for i in 0..n {
+                st.set(j * n + i, cell((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx));
+            }
+        }
+        run_2d(&mut st, n, n, dx, &mix, [[Edge::Periodic; 2]; 2], t_end, DEFAULT_CFL, true, &mut |_| {})
+            .unwrap();
+        let mut s = 0.0;
+        for j in 0..n {
+            for i in 0..n {
+                let (rho, _, _) = state((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx, t_end);
+                s += (st.rho[j * n + i] - rho).abs();
+            }
+        }
+        s / (n * n) as f64 / eps
+    } else {
+        let mut st = Cons::zeros(n);
+        for i in 0..n {
+            st.set(i, cell((i as f64 + 0.5) * dx, 0.0));
+        }
+        run_1d(&mut st, dx, &mix, [Edge::Periodic; 2], t_end, DEFAULT_CFL, &mut |_| {}).unwrap();
+        let s: f64 = (0..n)
+            .map(|i| (st.rho[i] - state((i as f64 + 0.5) * dx, 0.0, t_end).0).abs())
+            .sum();
+        s / n as f64 / eps
+    }
+}
+
+/// Second order in smooth flow, in 1D and through the 2D splitting. A limiter clips the
+/// extrema of the sine (to first order over a few cells), so L1 converges a little below 2:
+/// the floor 1.8 fails for any first-order piece (the predictor, the remap's swept-region
+/// average, or a splitting that is first order in time).
+#[test]
+fn smooth_flow_converges_at_second_order() {
+    for diag in [false, true] {
+        let ns: &[usize] = if diag { &[32, 64, 128] } else { &[64, 128, 256, 512] };
+        let errs: Vec<f64> = ns.iter().map(|&n| smooth_wave_error(n, diag)).collect();
+        let orders: Vec<f64> = errs.windows(2).map(|w| (w[0] / w[1]).log2()).collect();
+        eprintln!("smooth wave ({}): errors {errs:?}, orders {orders:?}", if diag { "2D diagonal" } else { "1D" });
+        for o in &orders {
+            assert!(*o >= 1.8, "smooth-flow order {o:.3} < 1.8: {errs:?}");
+        }
     }
 }

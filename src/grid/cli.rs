@@ -8,8 +8,8 @@ use std::time::Instant;
 use serde::Serialize;
 
 use super::{
-    Cached, DEFAULT_CELLS_1D, DEFAULT_CELLS_2D, Drift, Grid1D, Grid2D, RunInfo, cache_dir,
-    cached_1d_with, cached_2d_with, solve_1d, solve_2d,
+    Cached, Drift, Grid1D, Grid2D, RunInfo, cache_dir, cached_1d_with, cached_2d_with, settings,
+    solve_1d, solve_2d,
 };
 use crate::case::Case;
 use crate::validation::{self, FIELDS};
@@ -64,16 +64,12 @@ struct Summary<'a> {
 /// Runs the `reference` command.
 pub fn run_reference(args: &ReferenceArgs) -> anyhow::Result<()> {
     let case = Case::load(&args.case, &args.set)?;
-    let quarter = args.quarter || case.reference.quarter == Some(true);
+    let (case_cells, case_quarter) = settings(&case);
+    let quarter = args.quarter || case_quarter;
     if quarter && case.dim != 2 {
         anyhow::bail!("--quarter needs a 2D case ({} is {}D)", case.file(), case.dim);
     }
-    let cells = match (args.cells, case.reference.cells_per_unit) {
-        (Some(n), _) => n,
-        (None, Some(n)) => n.max(0) as usize,
-        (None, None) if case.dim == 1 => DEFAULT_CELLS_1D,
-        (None, None) => DEFAULT_CELLS_2D,
-    };
+    let cells = args.cells.unwrap_or(case_cells);
     let out = args
         .out
         .clone()

@@ -30,6 +30,17 @@
 //!
 //! Results are cached on disk by the physical content of the case (`cache.rs`), compared with
 //! SPH particles by `compare.rs`, and written by the `sphview reference` command (`cli.rs`).
+//!
+//! Limits: at most two phases (one volume fraction); the mixed cell carries the mixture's
+//! density and energy, not each phase's (the phases share `p` and `u` there, which is what the
+//! study's mixture rule asks); initial states are the case's boxes; walls only (periodic lines
+//! exist for the tests).
+//!
+//! Measured (see `tests.rs`): 1D L1(rho) against the exact solution at 400 cells 1.8e-3
+//! (air-air) and 2.9e-3 scaled (liquid-gas), order 0.75-0.88 (discontinuities); order 2.1 on a
+//! smooth wave in 1D and along the diagonal in 2D; a uniform-pressure liquid-gas interface
+//! stays uniform to 1e-13 after 200 cell crossings; mass, momentum (net of the walls' impulse)
+//! and energy conserved to 1e-15.
 
 mod cache;
 mod cli;
@@ -241,6 +252,17 @@ impl Grid2D {
         }
         (xs, f)
     }
+}
+
+/// The resolution and symmetry a case asks of its grid reference: `reference.cells_per_unit`
+/// (else [`DEFAULT_CELLS_1D`] or [`DEFAULT_CELLS_2D`]) and `reference.quarter` (else false).
+pub fn settings(case: &Case) -> (usize, bool) {
+    let cells = match case.reference.cells_per_unit {
+        Some(n) => n.max(2) as usize,
+        None if case.dim == 1 => DEFAULT_CELLS_1D,
+        None => DEFAULT_CELLS_2D,
+    };
+    (cells, case.dim == 2 && case.reference.quarter == Some(true))
 }
 
 /// Cells of width `1 / cells_per_unit` along `[lo, hi]`, which must hold a whole number.

@@ -664,3 +664,23 @@ fn smooth_flow_converges_at_second_order() {
         }
     }
 }
+
+#[test]
+fn reference_keys_are_validated_in_the_house_style() {
+    let text = std::fs::read_to_string(case_path("chamber-air-air.toml")).unwrap();
+    let err = Case::from_toml(&text, "c.toml", &["reference.cells_per_unit=1".into()])
+        .unwrap_err()
+        .to_string();
+    assert_eq!(err, "c.toml: reference.cells_per_unit = 1: must be a whole number from 2 to 100000");
+    let text = std::fs::read_to_string(case_path("air-air.toml")).unwrap();
+    let err = Case::from_toml(&text, "a.toml", &["reference.quarter=true".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(err.starts_with("a.toml: reference.quarter = true: needs a 2D case"), "{err}");
+    let ok = load("chamber-air-air.toml", &["reference.cells_per_unit=200", "reference.quarter=true"]);
+    assert_eq!(settings(&ok), (200, true));
+    assert_eq!(settings(&load("chamber-air-air.toml", &[])), (DEFAULT_CELLS_2D, false));
+    // A resolution that does not divide the domain into whole cells is refused.
+    let err = solve_2d(&ok, 3, true, &mut |_| {}).unwrap_err().to_string();
+    assert!(err.contains("reference.cells_per_unit = 3") && err.contains("whole number"), "{err}");
+}

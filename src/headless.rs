@@ -9,7 +9,8 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::case::Case;
+use crate::case::{Case, ReferenceKind};
+use crate::grid::{self, GridComparison};
 use crate::sph::{AnySimulation, BlowUp, Drift, SchemeParams, Snapshot, StepInfo};
 use crate::validation::{self, ErrorReport, Exact};
 
@@ -59,6 +60,11 @@ pub struct Summary {
     pub region_mass: Vec<RegionMass>,
     pub errors: Option<ErrorReport>,
     pub exact_valid: Option<bool>,
+    /// Against the grid reference (`[reference] kind = "grid"`): L1 over the plane and along
+    /// the positive x semi-axis.
+    pub grid_errors: Option<GridComparison>,
+    /// Where the grid reference came from (computed, or read from the cache) and its cost.
+    pub grid_reference: Option<String>,
     pub conservation_drift: Drift,
     pub validation_failures: Vec<String>,
     /// Things worth knowing that did not stop the run (a fixed step past the Courant limit).
@@ -95,7 +101,72 @@ pub struct RunResult {
     pub summary: Summary,
     pub snapshot: Snapshot,
     pub exact: Option<Exact>,
+    pub grid: Option<GridReference>,
     pub out_dir: Option<PathBuf>,
+}
+
+/// A grid reference solution of either dimension.
+pub enum GridReference {
+    One(grid::Grid1D),
+    Two(grid::Grid2D),
+}
+
+/// The grid reference a case asks for, from the cache or computed (with a progress bar).
+pub fn grid_reference(
+    case: &Case,
+    progress: bool,
+) -> anyhow::Result<Option<(GridReference, String)>> {
+    if case.reference.kind != ReferenceKind::Grid {
+        return Ok(None);
+    }
+    let (cells, quarter) = grid::settings(case);
+    let bar = if progress {
+        crate::progress::bar(&format!(
+            "grid reference, {cells} cells per unit{}",
+            if quarter { ", quarter domain" } else { "" }
+        ))
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let t_end = case.time.t_end;
+    let mut tick = |t: f64| crate::progress::set(&bar, t, t_end);
+    let dir = grid::cache_dir();
+    let (g, hit, path, wall) = if case.dim == 1 {
+        let c = grid::cached_1d_with(&dir, case, cells, &mut tick)?;
+        let wall = c.grid.info.wall_s;
+        (GridReference::One(c.grid), c.hit, c.path, wall)
+    } else {
+        let c = grid::cached_2d_with(&dir, case, cells, quarter, &mut tick)?;
+        let wall = c.grid.info.wall_s;
+        (GridReference::Two(c.grid), c.hit, c.path, wall)
+    };
+    bar.finish_and_clear();
+    let how = format!(
+        "{} cells per unit{}, {} ({:.1} s to compute), {}",
+        cells,
+        if quarter {
+            ", quarter domain with mirror walls"
+        } else {
+            ""
+        },
+        if hit {
+            "read from the cache"
+        } else {
+            "computed"
+        },
+        wall,
+        path.display()
+    );
+    Ok(Some((g, how)))
+}
+
+/// SPH against the grid reference.
+pub fn grid_compare(s: &Snapshot, g: &GridReference, dx: f64) -> GridComparison {
+    let fluid: Vec<bool> = s.boundary.iter().map(|b| !b).collect();
+    match g {
+        GridReference::One(g) => grid::compare_1d(&s.x, &s.rho, &s.p, &s.e, &fluid, g),
+        GridReference::Two(g) => grid::compare_2d(&s.x, &s.y, &s.rho, &s.p, &s.e, &fluid, g, dx),
+    }
 }
 
 /// Per-step observer (a recording, for instance); called after every step.
@@ -124,6 +195,7 @@ pub fn run(
     observer: &mut dyn Observer,
 ) -> anyhow::Result<RunResult> {
     let exact = validation::exact_reference(case)?;
+    let reference = grid_reference(case, opts.progress)?;
     let mut sim = AnySimulation::new(case)?;
     let t_end = sim.t_end();
     let bar = if opts.progress {
@@ -180,6 +252,9 @@ pub fn run(
     let errors = exact
         .as_ref()
         .map(|ex| validation::compare(&snapshot, ex, case.dx()));
+    let grid_errors = reference
+        .as_ref()
+        .map(|(g, _)| grid_compare(&snapshot, g, case.dx()));
     let setup = sim.setup();
     let summary = Summary {
         case: case.name.clone(),
@@ -215,17 +290,27 @@ pub fn run(
             })
             .collect(),
         exact_valid: errors.as_ref().map(|e| e.valid),
-        validation_failures: match &errors {
-            Some(e) if status == Status::Finished => validation::check_thresholds(case, e),
+        validation_failures: match (&errors, &grid_errors) {
+            (Some(e), _) if status == Status::Finished => validation::check_thresholds(case, e),
+            (None, Some(g)) if status == Status::Finished => grid_thresholds(case, g),
             _ => Vec::new(),
         },
+        grid_errors,
+        grid_reference: reference.as_ref().map(|(_, how)| how.clone()),
         errors,
         conservation_drift: sim.drift(),
         warnings,
     };
+    let grid = reference.map(|(g, _)| g);
     let out_dir = match &opts.out_dir {
         Some(dir) => {
             write_outputs(dir, &summary, &snapshot, exact.as_ref())?;
+            if snapshot.dim == 2 {
+                let csv = axis_csv(&snapshot, case.dx(), grid.as_ref());
+                write_atomic(&dir.join("axis.csv"), csv.as_bytes()).map_err(|e| {
+                    anyhow::anyhow!("cannot write {}: {e}", dir.join("axis.csv").display())
+                })?;
+            }
             Some(dir.clone())
         }
         None => None,
@@ -234,8 +319,62 @@ pub fn run(
         summary,
         snapshot,
         exact,
+        grid,
         out_dir,
     })
+}
+
+/// `[validate]` thresholds judged on the x semi-axis L1 against a grid reference (the study's
+/// profiles), absolute or scaled as the case says.
+fn grid_thresholds(case: &Case, g: &GridComparison) -> Vec<String> {
+    let v = &case.validate;
+    let l = if v.scaled { g.axis_scaled } else { g.axis };
+    let kind = if v.scaled {
+        "scaled L1 along +x"
+    } else {
+        "L1 along +x"
+    };
+    [
+        ("rho", v.l1_rho, l.rho),
+        ("p", v.l1_p, l.p),
+        ("e", v.l1_e, l.e),
+    ]
+    .into_iter()
+    .filter_map(|(f, lim, got)| match lim {
+        Some(lim) if !(got <= lim) => Some(format!(
+            "{kind}({f}) = {got:.3e} > validate.l1_{f} = {lim:.3e}"
+        )),
+        _ => None,
+    })
+    .collect()
+}
+
+/// `axis.csv` (2D): the fluid particles of the row on the positive x semi-axis, with the grid
+/// reference at the same points when there is one.
+pub fn axis_csv(s: &Snapshot, dx: f64, grid: Option<&GridReference>) -> String {
+    use std::fmt::Write as _;
+    let idx = crate::frames::axis_indices(s, dx);
+    let mut out = String::from("x,y,rho,u,p,e");
+    if grid.is_some() {
+        out.push_str(",rho_ref,u_ref,p_ref,e_ref");
+    }
+    out.push('\n');
+    for i in idx {
+        let _ = write!(
+            out,
+            "{:e},{:e},{:e},{:e},{:e},{:e}",
+            s.x[i], s.y[i], s.rho[i], s.u[i], s.p[i], s.e[i]
+        );
+        if let Some(GridReference::Two(g)) = grid {
+            let r = g.sample(s.x[i], s.y[i]);
+            let _ = write!(out, ",{:e},{:e},{:e},{:e}", r[0], r[1], r[3], r[4]);
+        } else if let Some(GridReference::One(g)) = grid {
+            let r = g.sample(s.x[i]);
+            let _ = write!(out, ",{:e},{:e},{:e},{:e}", r[0], r[1], r[2], r[3]);
+        }
+        out.push('\n');
+    }
+    out
 }
 
 /// `runs/<case>-<UTC timestamp>/`.
@@ -397,6 +536,28 @@ pub fn table(s: &Summary) -> String {
                 o,
                 "  NOTE: a wave of the exact solution reached a domain end at t = {:.4e}: the comparison is not valid at t = {:.4e}",
                 e.valid_until, s.t
+            );
+        }
+    }
+    if let Some(g) = &s.grid_errors {
+        if let Some(how) = &s.grid_reference {
+            let _ = writeln!(o, "  grid reference: {how}");
+        }
+        let _ = writeln!(
+            o,
+            "  {:<16} {:>10} {:>10} {:>10}",
+            "L1 vs grid", "rho", "p", "e"
+        );
+        for (name, l) in [
+            ("plane", g.plane),
+            ("plane / max", g.plane_scaled),
+            ("+x axis", g.axis),
+            ("+x axis / max", g.axis_scaled),
+        ] {
+            let _ = writeln!(
+                o,
+                "  {:<16} {:>10.3e} {:>10.3e} {:>10.3e}",
+                name, l.rho, l.p, l.e
             );
         }
     }

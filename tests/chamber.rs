@@ -77,5 +77,20 @@ fn chamber_stays_finite_and_symmetric() {
     for r in summary["region_mass"].as_array().unwrap() {
         assert!(r["relative_error"].as_f64().unwrap().abs() < 1e-12, "{r}");
     }
+    // The grid reference was compared along the +x semi-axis: SPH at 25 per unit against a
+    // 60-cell reference at t = 0.25 is within a few per cent (a failure means the comparison
+    // or the scheme broke, not resolution: both are coarse but converging).
+    let g = r.summary.grid_errors.as_ref().expect("grid comparison");
+    assert!(
+        g.axis_particles > 20,
+        "{} particles on the axis",
+        g.axis_particles
+    );
+    assert!(
+        g.axis_scaled.rho < 0.05 && g.plane_scaled.rho < 0.05,
+        "{g:?}"
+    );
+    let axis = std::fs::read_to_string(dir.join("axis.csv")).unwrap();
+    assert!(axis.starts_with("x,y,rho,u,p,e,rho_ref,u_ref,p_ref,e_ref\n"));
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -18,7 +18,11 @@ use crate::validation::{self, FIELDS};
 #[derive(clap::Args, Debug, Clone)]
 pub struct ReferenceArgs {
     /// Case file (TOML); see cases/.
-    #[arg(long, value_name = "FILE", default_value = "cases/chamber-air-air.toml")]
+    #[arg(
+        long,
+        value_name = "FILE",
+        default_value = "cases/chamber-air-air.toml"
+    )]
     pub case: PathBuf,
     /// Override a case key, e.g. time.t_end=0.2 or region.1.p=2.0 (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -67,7 +71,11 @@ pub fn run_reference(args: &ReferenceArgs) -> anyhow::Result<()> {
     let (case_cells, case_quarter) = settings(&case);
     let quarter = args.quarter || case_quarter;
     if quarter && case.dim != 2 {
-        anyhow::bail!("--quarter needs a 2D case ({} is {}D)", case.file(), case.dim);
+        anyhow::bail!(
+            "--quarter needs a 2D case ({} is {}D)",
+            case.file(),
+            case.dim
+        );
     }
     let cells = args.cells.unwrap_or(case_cells);
     let out = args
@@ -266,7 +274,11 @@ fn l1_exact(g: &Grid1D, ex: &validation::Exact) -> [[f64; 4]; 2] {
     let abs = s.map(|v| v / n);
     let mut scaled = [0.0; 4];
     for k in 0..4 {
-        scaled[k] = if max[k] > 0.0 { abs[k] / max[k] } else { f64::NAN };
+        scaled[k] = if max[k] > 0.0 {
+            abs[k] / max[k]
+        } else {
+            f64::NAN
+        };
     }
     [abs, scaled]
 }
@@ -307,7 +319,11 @@ fn write_2d(out: &Path, g: &Grid2D) -> anyhow::Result<()> {
     let (x, f) = g.axis_profile();
     let mut a = String::from("x,rho,u,p,e\n");
     for i in 0..x.len() {
-        let _ = writeln!(a, "{},{},{},{},{}", x[i], f[0][i], f[1][i], f[2][i], f[3][i]);
+        let _ = writeln!(
+            a,
+            "{},{},{},{},{}",
+            x[i], f[0][i], f[1][i], f[2][i], f[3][i]
+        );
     }
     super::cache::write_atomic(&out.join("axis.csv"), a.as_bytes())?;
     Ok(())

@@ -151,7 +151,7 @@ pub(super) fn update(
         let mt = line.mt[i] * dx;
         let energy = line.en[i] * dx - dt * (pr * ur - pl * ul);
         let vol = dx + dt * (ur - ul);
-        if !(vol > 0.0) {
+        if vol.is_nan() || vol <= 0.0 {
             return Err(SweepError {
                 cell: i,
                 what: format!(
@@ -234,6 +234,10 @@ mod tests {
         // The acoustic solver alone is 30 % low here; the iterated two-shock impedances are exact
         // when both waves are shocks.
         let rel = (ps - exact.p_star) / exact.p_star;
-        assert!(rel.abs() < 1e-3, "p* {ps} exact {} ({rel:+.3})", exact.p_star);
+        assert!(
+            rel.abs() < 1e-3,
+            "p* {ps} exact {} ({rel:+.3})",
+            exact.p_star
+        );
     }
 }

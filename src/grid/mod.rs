@@ -107,7 +107,9 @@ pub struct Drift {
 impl Conservation {
     pub fn drift(&self) -> Drift {
         let (a, b) = (&self.initial, &self.last);
-        let scale = (a.mass.abs() * a.energy.abs()).sqrt().max(f64::MIN_POSITIVE);
+        let scale = (a.mass.abs() * a.energy.abs())
+            .sqrt()
+            .max(f64::MIN_POSITIVE);
         Drift {
             mass: (b.mass - a.mass) / a.mass,
             momentum: [0, 1]
@@ -266,7 +268,13 @@ pub fn settings(case: &Case) -> (usize, bool) {
 }
 
 /// Cells of width `1 / cells_per_unit` along `[lo, hi]`, which must hold a whole number.
-fn cells_along(case: &Case, axis: usize, lo: f64, hi: f64, cells_per_unit: usize) -> anyhow::Result<usize> {
+fn cells_along(
+    case: &Case,
+    axis: usize,
+    lo: f64,
+    hi: f64,
+    cells_per_unit: usize,
+) -> anyhow::Result<usize> {
     let x = (hi - lo) * cells_per_unit as f64;
     let n = x.round();
     if !(n >= 2.0 && (x - n).abs() <= 1e-6 * n) {
@@ -311,8 +319,13 @@ pub fn quarter_problem(case: &Case) -> Option<String> {
                 ));
             }
         }
-        if r.velocity.as_ref().is_some_and(|v| v.iter().any(|c| *c != 0.0)) {
-            return Some(format!("region[{i}] moves (a mirror-symmetric region is at rest)"));
+        if r.velocity
+            .as_ref()
+            .is_some_and(|v| v.iter().any(|c| *c != 0.0))
+        {
+            return Some(format!(
+                "region[{i}] moves (a mirror-symmetric region is at rest)"
+            ));
         }
     }
     None
@@ -326,7 +339,11 @@ pub fn solve_1d(
     progress: &mut dyn FnMut(f64),
 ) -> anyhow::Result<Grid1D> {
     if case.dim != 1 {
-        anyhow::bail!("{}: dim = {}: solve_1d needs a 1D case", case.file(), case.dim);
+        anyhow::bail!(
+            "{}: dim = {}: solve_1d needs a 1D case",
+            case.file(),
+            case.dim
+        );
     }
     check_cells(case, cells_per_unit)?;
     let started = std::time::Instant::now();
@@ -344,7 +361,16 @@ pub fn solve_1d(
         DEFAULT_CFL,
         progress,
     )?;
-    Ok(grid_1d(&state, &mix, lo, dx, case.time.t_end, cells_per_unit, stats, started))
+    Ok(grid_1d(
+        &state,
+        &mix,
+        lo,
+        dx,
+        case.time.t_end,
+        cells_per_unit,
+        stats,
+        started,
+    ))
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -360,7 +386,9 @@ fn grid_1d(
 ) -> Grid1D {
     let [rho, u, _, p, e, alpha] = state.primitives(mix);
     Grid1D {
-        x: (0..state.len()).map(|i| lo + (i as f64 + 0.5) * dx).collect(),
+        x: (0..state.len())
+            .map(|i| lo + (i as f64 + 0.5) * dx)
+            .collect(),
         dx,
         rho,
         u,
@@ -399,7 +427,11 @@ fn solve_2d_with(
     progress: &mut dyn FnMut(f64),
 ) -> anyhow::Result<Grid2D> {
     if case.dim != 2 {
-        anyhow::bail!("{}: dim = {}: solve_2d needs a 2D case", case.file(), case.dim);
+        anyhow::bail!(
+            "{}: dim = {}: solve_2d needs a 2D case",
+            case.file(),
+            case.dim
+        );
     }
     check_cells(case, cells_per_unit)?;
     if quarter && let Some(why) = quarter_problem(case) {
@@ -411,7 +443,11 @@ fn solve_2d_with(
     let started = std::time::Instant::now();
     let mix = Mixture::of_case(case)?;
     let (min, max) = (&case.domain.min, &case.domain.max);
-    let lo = if quarter { [0.0, 0.0] } else { [min[0], min[1]] };
+    let lo = if quarter {
+        [0.0, 0.0]
+    } else {
+        [min[0], min[1]]
+    };
     let nx = cells_along(case, 0, lo[0], max[0], cells_per_unit)?;
     let ny = cells_along(case, 1, lo[1], max[1], cells_per_unit)?;
     // One cell size for both axes, so that the sweeps along x and y are the same sweep.

@@ -315,7 +315,12 @@ pub(crate) fn run_2d(
     let cell = dx * dx;
     let initial = state.totals(cell);
     let n = nx * ny;
-    let (mut a, mut at, mut b, mut bt) = (Cons::zeros(n), Cons::zeros(n), Cons::zeros(n), Cons::zeros(n));
+    let (mut a, mut at, mut b, mut bt) = (
+        Cons::zeros(n),
+        Cons::zeros(n),
+        Cons::zeros(n),
+        Cons::zeros(n),
+    );
     let (mut t, mut steps) = (0.0, 0u64);
     let mut impulse = [0.0f64; 2];
     while t < t_end {
@@ -325,9 +330,7 @@ pub(crate) fn run_2d(
             .reduce(|| 0.0, f64::max);
         let (dt, last) = next_dt(smax, cfl, dx, t, t_end)?;
         let err = |what: &'static str| {
-            move |(row, e): (usize, SweepError)| {
-                sweep_error(e, &format!("{what} {row}"), t, steps)
-            }
+            move |(row, e): (usize, SweepError)| sweep_error(e, &format!("{what} {row}"), t, steps)
         };
         // With T the transpose and S the row sweeps, X(Y(U)) = S(T(S(T(U)))) and
         // Y(X(U)) = T(S(T(S(U)))). When U = T(U) to the bit the second is T of the first,

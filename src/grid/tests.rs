@@ -11,7 +11,9 @@ use crate::case::Case;
 use crate::validation::exact_reference;
 
 fn case_path(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("cases").join(name)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("cases")
+        .join(name)
 }
 
 fn load(name: &str, overrides: &[&str]) -> Case {
@@ -52,7 +54,10 @@ fn check_convergence(name: &str, scaled: bool, ceilings: &[(usize, f64)]) {
     let mut report = String::new();
     for (k, &(n, ceiling)) in ceilings.iter().enumerate() {
         let order = (k > 0).then(|| (errs[k - 1] / errs[k]).log2());
-        report += &format!("  {n:5} cells: L1(rho) {:.4e} (ceiling {ceiling:.2e}), order {order:.3?}\n", errs[k]);
+        report += &format!(
+            "  {n:5} cells: L1(rho) {:.4e} (ceiling {ceiling:.2e}), order {order:.3?}\n",
+            errs[k]
+        );
     }
     eprintln!("{name}:\n{report}");
     for (k, &(n, ceiling)) in ceilings.iter().enumerate() {
@@ -63,12 +68,18 @@ fn check_convergence(name: &str, scaled: bool, ceilings: &[(usize, f64)]) {
         );
         if k > 0 {
             let order = (errs[k - 1] / errs[k]).log2();
-            assert!(order >= 0.6, "{name}: order {order:.3} below 0.6 at {n} cells\n{report}");
+            assert!(
+                order >= 0.6,
+                "{name}: order {order:.3} below 0.6 at {n} cells\n{report}"
+            );
         }
     }
     let (n0, n1) = (ceilings[0].0 as f64, ceilings[ceilings.len() - 1].0 as f64);
     let overall = (errs[0] / errs[errs.len() - 1]).ln() / (n1 / n0).ln();
-    assert!(overall >= 0.7, "{name}: overall order {overall:.3} below 0.7\n{report}");
+    assert!(
+        overall >= 0.7,
+        "{name}: overall order {overall:.3} below 0.7\n{report}"
+    );
 }
 
 // Ceilings: the measured L1 (at the time of writing) plus 20 %. A failure means the grid
@@ -131,7 +142,8 @@ fn overlap(lo: f64, hi: f64, a: f64, b: f64) -> f64 {
 }
 
 fn max_rel_dev(v: &[f64], target: f64) -> f64 {
-    v.iter().fold(0.0f64, |m, x| m.max((x - target).abs() / target.abs()))
+    v.iter()
+        .fold(0.0f64, |m, x| m.max((x - target).abs() / target.abs()))
 }
 
 /// The interface condition: a liquid slab in gas, one pressure and one velocity, advected
@@ -152,19 +164,44 @@ fn uniform_interface_stays_uniform_1d() {
         }
         let volume0: f64 = c.alpha.iter().sum();
         let t_end = 2.0 / u0.abs();
-        let stats = run_1d(&mut c, dx, &mix, [Edge::Periodic; 2], t_end, DEFAULT_CFL, &mut |_| {})
-            .unwrap();
+        let stats = run_1d(
+            &mut c,
+            dx,
+            &mix,
+            [Edge::Periodic; 2],
+            t_end,
+            DEFAULT_CFL,
+            &mut |_| {},
+        )
+        .unwrap();
         let [_, u, _, p, _, alpha] = c.primitives(&mix);
         let (dp, du) = (max_rel_dev(&p, P_UNIFORM), max_rel_dev(&u, u0));
-        eprintln!("u0 {u0}: {} steps, max |dp|/p {dp:.2e}, max |du|/u {du:.2e}", stats.steps);
-        assert!(dp < 1e-10, "u0 {u0}: pressure deviates by {dp:.3e} (relative)");
-        assert!(du < 1e-10, "u0 {u0}: velocity deviates by {du:.3e} (relative)");
-        let (amin, amax) = alpha.iter().fold((1.0f64, 0.0f64), |(a, b), x| (a.min(*x), b.max(*x)));
-        assert!(amin > -1e-12 && amax < 1.0 + 1e-12, "alpha left [0, 1]: {amin} {amax}");
+        eprintln!(
+            "u0 {u0}: {} steps, max |dp|/p {dp:.2e}, max |du|/u {du:.2e}",
+            stats.steps
+        );
+        assert!(
+            dp < 1e-10,
+            "u0 {u0}: pressure deviates by {dp:.3e} (relative)"
+        );
+        assert!(
+            du < 1e-10,
+            "u0 {u0}: velocity deviates by {du:.3e} (relative)"
+        );
+        let (amin, amax) = alpha
+            .iter()
+            .fold((1.0f64, 0.0f64), |(a, b), x| (a.min(*x), b.max(*x)));
+        assert!(
+            amin > -1e-12 && amax < 1.0 + 1e-12,
+            "alpha left [0, 1]: {amin} {amax}"
+        );
         // The slab has smeared but is still there: some cell is still nearly pure liquid.
         assert!(amax > 0.9, "the slab has diffused away: max alpha {amax}");
         let volume: f64 = alpha.iter().sum();
-        assert!((volume - volume0).abs() < 1e-12 * volume0, "liquid volume {volume0} -> {volume}");
+        assert!(
+            (volume - volume0).abs() < 1e-12 * volume0,
+            "liquid volume {volume0} -> {volume}"
+        );
     }
 }
 
@@ -185,8 +222,19 @@ fn uniform_interface_stays_uniform_2d() {
         }
     }
     let t_end = 1.0 / vel[0];
-    run_2d(&mut c, n, n, dx, &mix, [[Edge::Periodic; 2]; 2], t_end, DEFAULT_CFL, true, &mut |_| {})
-        .unwrap();
+    run_2d(
+        &mut c,
+        n,
+        n,
+        dx,
+        &mix,
+        [[Edge::Periodic; 2]; 2],
+        t_end,
+        DEFAULT_CFL,
+        true,
+        &mut |_| {},
+    )
+    .unwrap();
     let [_, u, v, p, _, _] = c.primitives(&mix);
     let (dp, du, dv) = (
         max_rel_dev(&p, P_UNIFORM),
@@ -194,7 +242,10 @@ fn uniform_interface_stays_uniform_2d() {
         max_rel_dev(&v, vel[1]),
     );
     eprintln!("2D: max |dp|/p {dp:.2e}, |du|/u {du:.2e}, |dv|/v {dv:.2e}");
-    assert!(dp < 1e-10 && du < 1e-10 && dv < 1e-10, "{dp:.3e} {du:.3e} {dv:.3e}");
+    assert!(
+        dp < 1e-10 && du < 1e-10 && dv < 1e-10,
+        "{dp:.3e} {du:.3e} {dv:.3e}"
+    );
 }
 
 /// Relative drifts of a run must be round-off: every update is in flux form.
@@ -202,7 +253,11 @@ fn assert_conserved(c: &Conservation, what: &str) {
     let d = c.drift();
     eprintln!("{what}: drift {d:?}");
     assert!(d.mass.abs() < 1e-14, "{what}: mass drift {:.3e}", d.mass);
-    assert!(d.energy.abs() < 1e-14, "{what}: energy drift {:.3e}", d.energy);
+    assert!(
+        d.energy.abs() < 1e-14,
+        "{what}: energy drift {:.3e}",
+        d.energy
+    );
     for k in 0..2 {
         assert!(
             d.momentum[k].abs() < 1e-14,
@@ -239,8 +294,16 @@ fn conservation_1d_periodic() {
         s[3] += dp * mix.big_g(a);
         c.set(i, s);
     }
-    let stats = run_1d(&mut c, dx, &mix, [Edge::Periodic; 2], 2e-4, DEFAULT_CFL, &mut |_| {})
-        .unwrap();
+    let stats = run_1d(
+        &mut c,
+        dx,
+        &mix,
+        [Edge::Periodic; 2],
+        2e-4,
+        DEFAULT_CFL,
+        &mut |_| {},
+    )
+    .unwrap();
     assert_eq!(stats.conservation.wall_impulse, [0.0, 0.0]);
     assert_conserved(&stats.conservation, "periodic liquid-gas waves");
 }
@@ -268,7 +331,10 @@ fn conservation_2d_closed_box() {
             // Symmetric: the total momentum stays zero (to round-off) by itself.
             let m = g.info.conservation.last.momentum;
             let scale = g.info.conservation.initial.mass;
-            assert!(m[0].abs() < 1e-14 * scale && m[1].abs() < 1e-14 * scale, "{m:?}");
+            assert!(
+                m[0].abs() < 1e-14 * scale && m[1].abs() < 1e-14 * scale,
+                "{m:?}"
+            );
         }
     }
 }
@@ -297,11 +363,17 @@ fn chamber_converges_with_resolution() {
         .iter()
         .map(|&n| solve_2d(&case, n, true, &mut |_| {}).unwrap())
         .collect();
-    let d: Vec<f64> = grids.windows(2).map(|w| axis_difference(&w[0], &w[1])).collect();
+    let d: Vec<f64> = grids
+        .windows(2)
+        .map(|w| axis_difference(&w[0], &w[1]))
+        .collect();
     let ratios: Vec<f64> = d.windows(2).map(|w| w[1] / w[0]).collect();
     eprintln!("chamber axis L1(rho) differences 20-40, 40-80, 80-160: {d:?}, ratios {ratios:.3?}");
     for r in &ratios {
-        assert!(*r <= 0.6, "the chamber reference is not converging fast enough: {d:?}");
+        assert!(
+            *r <= 0.6,
+            "the chamber reference is not converging fast enough: {d:?}"
+        );
     }
 }
 
@@ -312,7 +384,10 @@ fn chamber_is_symmetric_under_x_y_swap() {
     let case = load("chamber-air-air.toml", &["time.t_end=0.2"]);
     let g = solve_2d_with(&case, 20, false, false, &mut |_| {}).unwrap();
     let fast = solve_2d_with(&case, 20, false, true, &mut |_| {}).unwrap();
-    assert!(same_fields(&g, &fast), "the symmetric shortcut changed the result");
+    assert!(
+        same_fields(&g, &fast),
+        "the symmetric shortcut changed the result"
+    );
     assert_eq!(g.info.conservation, fast.info.conservation);
     assert_eq!(g.nx, g.ny);
     let n = g.nx;
@@ -321,7 +396,8 @@ fn chamber_is_symmetric_under_x_y_swap() {
         for i in 0..n {
             let (a, b) = (j * n + i, i * n + j);
             for (f, h) in [(&g.rho, &g.rho), (&g.p, &g.p), (&g.e, &g.e), (&g.u, &g.v)] {
-                worst = worst.max((f[a] - h[b]).abs() / f[a].abs().max(1e-300).max(h[b].abs()).max(1e-3));
+                worst = worst
+                    .max((f[a] - h[b]).abs() / f[a].abs().max(1e-300).max(h[b].abs()).max(1e-3));
             }
         }
     }
@@ -341,34 +417,56 @@ fn quarter_agrees_with_the_whole_domain() {
         for i in 0..q.nx {
             let a = j * q.nx + i;
             let b = (j + q.ny) * full.nx + i + q.nx;
-            for (f, h) in [(&q.rho, &full.rho), (&q.p, &full.p), (&q.u, &full.u), (&q.v, &full.v)] {
+            for (f, h) in [
+                (&q.rho, &full.rho),
+                (&q.p, &full.p),
+                (&q.u, &full.u),
+                (&q.v, &full.v),
+            ] {
                 worst = worst.max((f[a] - h[b]).abs() / h[b].abs().max(1e-3));
             }
         }
     }
     eprintln!("quarter vs whole: {worst:.2e}");
-    assert!(worst <= 1e-12, "quarter and whole domain differ by {worst:.3e}");
+    assert!(
+        worst <= 1e-12,
+        "quarter and whole domain differ by {worst:.3e}"
+    );
     // Sampling the quarter mirrors it.
     for (x, y) in [(-0.7, 0.3), (0.45, -1.2), (-1.3, -0.2)] {
         let (a, b) = (q.sample(x, y), full.sample(x, y));
         for k in 0..5 {
-            assert!((a[k] - b[k]).abs() <= 1e-12 * b[k].abs().max(1e-3), "{x} {y}: {a:?} {b:?}");
+            assert!(
+                (a[k] - b[k]).abs() <= 1e-12 * b[k].abs().max(1e-3),
+                "{x} {y}: {a:?} {b:?}"
+            );
         }
     }
 }
 
 #[test]
 fn quarter_refuses_an_asymmetric_case() {
-    let case = load("chamber-air-air.toml", &["region.1.box={min=[-0.5,-0.5],max=[0.6,0.5]}"]);
-    let err = solve_2d(&case, 10, true, &mut |_| {}).unwrap_err().to_string();
-    assert!(err.contains("reference.quarter = true") && err.contains("region[1].box"), "{err}");
+    let case = load(
+        "chamber-air-air.toml",
+        &["region.1.box={min=[-0.5,-0.5],max=[0.6,0.5]}"],
+    );
+    let err = solve_2d(&case, 10, true, &mut |_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("reference.quarter = true") && err.contains("region[1].box"),
+        "{err}"
+    );
 }
 
 #[test]
 fn results_do_not_depend_on_the_thread_count() {
     let case = load("chamber-air-air.toml", &["time.t_end=0.1"]);
     let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         pool.install(|| solve_2d(&case, 12, false, &mut |_| {}).unwrap())
     };
     let (a, b) = (run(1), run(3));
@@ -405,7 +503,11 @@ fn the_cache_returns_the_same_solution_and_misses_on_a_physical_change() {
     let t0 = std::time::Instant::now();
     let first = cached_2d_with(&dir, &case, 20, true, &mut |_| calls += 1).unwrap();
     let computed_s = t0.elapsed().as_secs_f64();
-    assert!(!first.hit && calls > 0 && first.warning.is_none(), "{:?}", first.warning);
+    assert!(
+        !first.hit && calls > 0 && first.warning.is_none(),
+        "{:?}",
+        first.warning
+    );
     assert!(first.path.exists());
 
     let mut calls_again = 0;
@@ -414,28 +516,59 @@ fn the_cache_returns_the_same_solution_and_misses_on_a_physical_change() {
     let loaded_s = t1.elapsed().as_secs_f64();
     assert!(second.hit, "second call missed the cache");
     assert_eq!(calls_again, 0, "the second call stepped the solver");
-    assert!(same_fields(&first.grid, &second.grid), "the cached solution differs");
+    assert!(
+        same_fields(&first.grid, &second.grid),
+        "the cached solution differs"
+    );
     assert_eq!(first.grid.info, second.grid.info);
     eprintln!("computed in {computed_s:.3} s, loaded in {loaded_s:.4} s");
 
     // Names and SPH settings are not physics: still a hit.
     let renamed = load(
         "chamber-air-air.toml",
-        &["time.t_end=0.15", "name=\"other\"", "scheme.alpha_rho=0.0", "resolution.per_unit_length=25"],
+        &[
+            "time.t_end=0.15",
+            "name=\"other\"",
+            "scheme.alpha_rho=0.0",
+            "resolution.per_unit_length=25",
+        ],
     );
-    assert!(cached_2d_with(&dir, &renamed, 20, true, &mut |_| {}).unwrap().hit);
+    assert!(
+        cached_2d_with(&dir, &renamed, 20, true, &mut |_| {})
+            .unwrap()
+            .hit
+    );
     // A physical change, another resolution, the whole domain: misses.
-    let hotter = load("chamber-air-air.toml", &["time.t_end=0.15", "region.1.p=0.9"]);
-    assert!(!cached_2d_with(&dir, &hotter, 20, true, &mut |_| {}).unwrap().hit);
-    assert!(!cached_2d_with(&dir, &case, 10, true, &mut |_| {}).unwrap().hit);
-    assert!(!cached_2d_with(&dir, &case, 10, false, &mut |_| {}).unwrap().hit);
+    let hotter = load(
+        "chamber-air-air.toml",
+        &["time.t_end=0.15", "region.1.p=0.9"],
+    );
+    assert!(
+        !cached_2d_with(&dir, &hotter, 20, true, &mut |_| {})
+            .unwrap()
+            .hit
+    );
+    assert!(
+        !cached_2d_with(&dir, &case, 10, true, &mut |_| {})
+            .unwrap()
+            .hit
+    );
+    assert!(
+        !cached_2d_with(&dir, &case, 10, false, &mut |_| {})
+            .unwrap()
+            .hit
+    );
 
     // A damaged file is a miss, recomputed and rewritten.
     let bytes = std::fs::read(&first.path).unwrap();
     std::fs::write(&first.path, &bytes[..bytes.len() / 2]).unwrap();
     let again = cached_2d_with(&dir, &case, 20, true, &mut |_| {}).unwrap();
     assert!(!again.hit && same_fields(&again.grid, &first.grid));
-    assert!(cached_2d_with(&dir, &case, 20, true, &mut |_| {}).unwrap().hit);
+    assert!(
+        cached_2d_with(&dir, &case, 20, true, &mut |_| {})
+            .unwrap()
+            .hit
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -488,7 +621,10 @@ fn compare_2d_of_the_reference_with_itself_is_zero() {
     }
     let fluid = vec![true; x.len()];
     let c = compare_2d(&x, &y, &rho, &p, &e, &fluid, &g, g.dx * 2.0 + 1e-12);
-    assert!(c.plane.rho < 1e-15 && c.plane.p < 1e-15 && c.plane.e < 1e-15, "{c:?}");
+    assert!(
+        c.plane.rho < 1e-15 && c.plane.p < 1e-15 && c.plane.e < 1e-15,
+        "{c:?}"
+    );
     assert_eq!(c.plane_particles, x.len());
     assert_eq!(c.axis_particles, 2 * g.nx);
     // The axis samples the grid at y = 0, halfway to the mirrored row: equal here.
@@ -496,9 +632,11 @@ fn compare_2d_of_the_reference_with_itself_is_zero() {
     // A uniform offset of 0.01 in rho shows as 0.01.
     let shifted: Vec<f64> = rho.iter().map(|r| r + 0.01).collect();
     let c = compare_2d(&x, &y, &shifted, &p, &e, &fluid, &g, g.dx);
-    assert!((c.plane.rho - 0.01).abs() < 1e-12 && (c.plane_scaled.rho - 0.01 / c.plane_max.rho).abs() < 1e-12);
+    assert!(
+        (c.plane.rho - 0.01).abs() < 1e-12
+            && (c.plane_scaled.rho - 0.01 / c.plane_max.rho).abs() < 1e-12
+    );
 }
-
 
 #[test]
 #[ignore = "timing, not a test"]
@@ -507,13 +645,22 @@ fn measure_speed() {
     let t0 = std::time::Instant::now();
     let g = solve_1d(&case, 3200, &mut |_| {}).unwrap();
     let s = t0.elapsed().as_secs_f64();
-    eprintln!("1D 3200: {} steps {s:.3} s, {:.1} ns per cell-step", g.info.steps, s * 1e9 / (g.info.steps as f64 * 3200.0));
+    eprintln!(
+        "1D 3200: {} steps {s:.3} s, {:.1} ns per cell-step",
+        g.info.steps,
+        s * 1e9 / (g.info.steps as f64 * 3200.0)
+    );
     let case = load("chamber-air-air.toml", &["time.t_end=0.2"]);
     let t0 = std::time::Instant::now();
     let g = solve_2d(&case, 40, false, &mut |_| {}).unwrap();
     let s = t0.elapsed().as_secs_f64();
     let cells = (g.nx * g.ny) as f64;
-    eprintln!("2D 40 full: {} steps {s:.3} s, {:.1} ns per cell-step ({} threads)", g.info.steps, s * 1e9 / (g.info.steps as f64 * cells), rayon::current_num_threads());
+    eprintln!(
+        "2D 40 full: {} steps {s:.3} s, {:.1} ns per cell-step ({} threads)",
+        g.info.steps,
+        s * 1e9 / (g.info.steps as f64 * cells),
+        rayon::current_num_threads()
+    );
 }
 
 #[test]
@@ -526,7 +673,10 @@ fn dump_profiles() {
         let mut s = String::from("x,rho,u,p,e,alpha,rho_x,u_x,p_x,e_x\n");
         for i in 0..g.x.len() {
             let e = ex.at(g.x[i], g.t);
-            s += &format!("{},{},{},{},{},{},{},{},{},{}\n", g.x[i], g.rho[i], g.u[i], g.p[i], g.e[i], g.alpha[i], e[0], e[1], e[2], e[3]);
+            s += &format!(
+                "{},{},{},{},{},{},{},{},{},{}\n",
+                g.x[i], g.rho[i], g.u[i], g.p[i], g.e[i], g.alpha[i], e[0], e[1], e[2], e[3]
+            );
         }
         std::fs::write(format!("/tmp/grid-{name}.csv"), s).unwrap();
     }
@@ -535,7 +685,13 @@ fn dump_profiles() {
 #[test]
 #[ignore = "robustness probe on the hard cases"]
 fn probe_hard() {
-    for name in ["leblanc", "liquid-gas-1e4", "one-two-three", "strong-blast", "water-air"] {
+    for name in [
+        "leblanc",
+        "liquid-gas-1e4",
+        "one-two-three",
+        "strong-blast",
+        "water-air",
+    ] {
         let case = Case::load(&case_path(&format!("hard/{name}.toml")), &[]).unwrap();
         let ex = exact_reference(&case).ok().flatten();
         for n in [100, 400, 1600] {
@@ -545,13 +701,21 @@ fn probe_hard() {
                         let (mut s, mut m) = (0.0, 0.0f64);
                         let mut cnt = 0;
                         for i in 0..g.x.len() {
-                            if g.x[i] < 0.0 || g.x[i] > 1.0 && name == "one-two-three" { continue; }
+                            if g.x[i] < 0.0 || g.x[i] > 1.0 && name == "one-two-three" {
+                                continue;
+                            }
                             let e = ex.at(g.x[i], g.t)[0];
-                            s += (g.rho[i] - e).abs(); m = m.max(e.abs()); cnt += 1;
+                            s += (g.rho[i] - e).abs();
+                            m = m.max(e.abs());
+                            cnt += 1;
                         }
                         s / cnt as f64 / m
                     });
-                    eprintln!("{name} {n}: ok, {} steps, scaled L1(rho) {l1:?}, drift {:?}", g.info.steps, g.info.conservation.drift());
+                    eprintln!(
+                        "{name} {n}: ok, {} steps, scaled L1(rho) {l1:?}, drift {:?}",
+                        g.info.steps,
+                        g.info.conservation.drift()
+                    );
                 }
                 Err(e) => eprintln!("{name} {n}: FAILED {e:#}"),
             }
@@ -569,7 +733,11 @@ fn probe_chamber_full_time() {
         let g = solve_2d(&case, n, true, &mut |_| {}).unwrap();
         let s = t0.elapsed().as_secs_f64();
         let d = prev.as_ref().map(|p| axis_difference(p, &g));
-        eprintln!("chamber t=0.5 quarter {n}: {} steps, {s:.1} s wall, axis L1(rho) vs previous {d:?}, drift {:?}", g.info.steps, g.info.conservation.drift());
+        eprintln!(
+            "chamber t=0.5 quarter {n}: {} steps, {s:.1} s wall, axis L1(rho) vs previous {d:?}, drift {:?}",
+            g.info.steps,
+            g.info.conservation.drift()
+        );
         let (x, f) = g.axis_profile();
         let mut csv = String::from("x,rho,u,p,e\n");
         for i in 0..x.len() {
@@ -622,11 +790,25 @@ fn smooth_wave_error(n: usize, diag: bool) -> f64 {
         let mut st = Cons::zeros(n * n);
         for j in 0..n {
             for i in 0..n {
-                st.set(j * n + i, cell((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx));
+                st.set(
+                    j * n + i,
+                    cell((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx),
+                );
             }
         }
-        run_2d(&mut st, n, n, dx, &mix, [[Edge::Periodic; 2]; 2], t_end, DEFAULT_CFL, true, &mut |_| {})
-            .unwrap();
+        run_2d(
+            &mut st,
+            n,
+            n,
+            dx,
+            &mix,
+            [[Edge::Periodic; 2]; 2],
+            t_end,
+            DEFAULT_CFL,
+            true,
+            &mut |_| {},
+        )
+        .unwrap();
         let mut s = 0.0;
         for j in 0..n {
             for i in 0..n {
@@ -640,7 +822,16 @@ fn smooth_wave_error(n: usize, diag: bool) -> f64 {
         for i in 0..n {
             st.set(i, cell((i as f64 + 0.5) * dx, 0.0));
         }
-        run_1d(&mut st, dx, &mix, [Edge::Periodic; 2], t_end, DEFAULT_CFL, &mut |_| {}).unwrap();
+        run_1d(
+            &mut st,
+            dx,
+            &mix,
+            [Edge::Periodic; 2],
+            t_end,
+            DEFAULT_CFL,
+            &mut |_| {},
+        )
+        .unwrap();
         let s: f64 = (0..n)
             .map(|i| (st.rho[i] - state((i as f64 + 0.5) * dx, 0.0, t_end).0).abs())
             .sum();
@@ -655,10 +846,17 @@ fn smooth_wave_error(n: usize, diag: bool) -> f64 {
 #[test]
 fn smooth_flow_converges_at_second_order() {
     for diag in [false, true] {
-        let ns: &[usize] = if diag { &[32, 64, 128] } else { &[64, 128, 256, 512] };
+        let ns: &[usize] = if diag {
+            &[32, 64, 128]
+        } else {
+            &[64, 128, 256, 512]
+        };
         let errs: Vec<f64> = ns.iter().map(|&n| smooth_wave_error(n, diag)).collect();
         let orders: Vec<f64> = errs.windows(2).map(|w| (w[0] / w[1]).log2()).collect();
-        eprintln!("smooth wave ({}): errors {errs:?}, orders {orders:?}", if diag { "2D diagonal" } else { "1D" });
+        eprintln!(
+            "smooth wave ({}): errors {errs:?}, orders {orders:?}",
+            if diag { "2D diagonal" } else { "1D" }
+        );
         for o in &orders {
             assert!(*o >= 1.8, "smooth-flow order {o:.3} < 1.8: {errs:?}");
         }
@@ -671,16 +869,31 @@ fn reference_keys_are_validated_in_the_house_style() {
     let err = Case::from_toml(&text, "c.toml", &["reference.cells_per_unit=1".into()])
         .unwrap_err()
         .to_string();
-    assert_eq!(err, "c.toml: reference.cells_per_unit = 1: must be a whole number from 2 to 100000");
+    assert_eq!(
+        err,
+        "c.toml: reference.cells_per_unit = 1: must be a whole number from 2 to 100000"
+    );
     let text = std::fs::read_to_string(case_path("air-air.toml")).unwrap();
     let err = Case::from_toml(&text, "a.toml", &["reference.quarter=true".into()])
         .unwrap_err()
         .to_string();
-    assert!(err.starts_with("a.toml: reference.quarter = true: needs a 2D case"), "{err}");
-    let ok = load("chamber-air-air.toml", &["reference.cells_per_unit=200", "reference.quarter=true"]);
+    assert!(
+        err.starts_with("a.toml: reference.quarter = true: needs a 2D case"),
+        "{err}"
+    );
+    let ok = load(
+        "chamber-air-air.toml",
+        &["reference.cells_per_unit=200", "reference.quarter=true"],
+    );
     assert_eq!(settings(&ok), (200, true));
-    assert_eq!(settings(&load("chamber-air-air.toml", &[])), (DEFAULT_CELLS_2D, false));
+    assert_eq!(
+        settings(&load("chamber-air-air.toml", &[])),
+        (DEFAULT_CELLS_2D, false)
+    );
     // A resolution that does not divide the domain into whole cells is refused.
     let err = solve_2d(&ok, 3, true, &mut |_| {}).unwrap_err().to_string();
-    assert!(err.contains("reference.cells_per_unit = 3") && err.contains("whole number"), "{err}");
+    assert!(
+        err.contains("reference.cells_per_unit = 3") && err.contains("whole number"),
+        "{err}"
+    );
 }

@@ -31,8 +31,10 @@ pub trait Vector:
     fn get(self, k: usize) -> f64;
     /// From the first `DIM` values of a slice (missing ones are 0).
     fn from_slice(c: &[f64]) -> Self;
-    /// Largest absolute component (for finiteness checks and norms).
+    /// All components finite.
     fn is_finite(self) -> bool;
+    /// `n^(-1/DIM)`, without a `powf`.
+    fn inv_dim_root(n: f64) -> f64;
 }
 
 impl Vector for f64 {
@@ -50,6 +52,10 @@ impl Vector for f64 {
     }
     fn is_finite(self) -> bool {
         f64::is_finite(self)
+    }
+    #[inline(always)]
+    fn inv_dim_root(n: f64) -> f64 {
+        1.0 / n
     }
 }
 
@@ -71,5 +77,9 @@ impl Vector for DVec2 {
     }
     fn is_finite(self) -> bool {
         DVec2::is_finite(self)
+    }
+    #[inline(always)]
+    fn inv_dim_root(n: f64) -> f64 {
+        1.0 / n.sqrt()
     }
 }

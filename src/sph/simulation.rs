@@ -320,7 +320,7 @@ impl<V: Vector> Simulation<V> {
     }
 
     fn h_of(&self, n: f64) -> f64 {
-        self.setup.eta * n.powf(-1.0 / V::DIM as f64)
+        self.setup.eta * V::inv_dim_root(n)
     }
 
     fn par(&self) -> bool {
@@ -451,46 +451,67 @@ impl<V: Vector> Simulation<V> {
     /// loop; the first inadmissible particle stops the run.
     fn pack(&mut self) -> Result<(), BlowUp> {
         let eta = self.setup.eta;
-        let inv_d = -1.0 / V::DIM as f64;
+        let kernel = self.kernel;
         let phases = &self.setup.phases;
-        self.packed.clear();
-        for i in 0..self.x.len() {
-            let (n, e, m) = (self.n[i], self.e[i], self.m[i]);
-            let eos = phases[self.phase[i] as usize].1;
+        let (x, v, n, e, m, phase) = (&self.x, &self.v, &self.n, &self.e, &self.m, &self.phase);
+        let one = |i: usize| -> (Packed<V>, f64) {
+            let (n, e, m) = (n[i], e[i], m[i]);
+            let eos = phases[phase[i] as usize].1;
             let rho = m * n;
             let p = eos.pressure(rho, e);
-            let c2 = eos.c2(rho, p);
-            let h = eta * n.powf(inv_d);
-            self.h[i] = h;
-            self.packed.push(Packed {
-                x: self.x[i],
-                v: self.v[i],
-                k: self.kernel.at(h),
+            // Not a number where P + p_ref <= 0: flagged below.
+            let c = eos.c2(rho, p).max(0.0).sqrt();
+            let h = eta * V::inv_dim_root(n);
+            let packed = Packed {
+                x: x[i],
+                v: v[i],
+                k: kernel.at(h),
                 n,
                 rho,
                 m,
-                c: c2.max(0.0).sqrt(),
+                c,
                 e,
                 p,
                 p_term: 0.0,
-                phase: self.phase[i],
-            });
-            if !(n.is_finite() && n > 0.0 && e.is_finite() && c2.is_finite() && c2 > 0.0)
-                || !self.x[i].is_finite()
-                || !self.v[i].is_finite()
-            {
-                let what = if !(n.is_finite() && n > 0.0) {
-                    format!("number density n = {n:e} is not positive and finite")
-                } else if !e.is_finite() || !self.x[i].is_finite() || !self.v[i].is_finite() {
-                    format!("non-finite state (e = {e:e})")
-                } else {
-                    format!(
-                        "P + p_ref = {:e} <= 0 (rho = {rho:e}, e = {e:e}): no real sound speed",
-                        p + eos.p_ref
-                    )
-                };
-                return Err(self.blow_up(i, what));
+                phase: phase[i],
+            };
+            (packed, h)
+        };
+        self.packed.resize(x.len(), Packed::default());
+        if self.x.len() >= PARALLEL_MIN_PARTICLES {
+            self.packed
+                .par_iter_mut()
+                .zip(self.h.par_iter_mut())
+                .enumerate()
+                .with_min_len(PARALLEL_CHUNK)
+                .for_each(|(i, (p, h))| (*p, *h) = one(i));
+        } else {
+            for (i, (p, h)) in self.packed.iter_mut().zip(self.h.iter_mut()).enumerate() {
+                (*p, *h) = one(i);
             }
+        }
+        // The first inadmissible particle, in a fixed order.
+        let bad = self.packed.iter().position(|p| {
+            !(p.n.is_finite() && p.n > 0.0 && p.e.is_finite() && p.c.is_finite() && p.c > 0.0)
+                || !p.x.is_finite()
+                || !p.v.is_finite()
+        });
+        if let Some(i) = bad {
+            let p = self.packed[i];
+            let eos = phases[self.phase[i] as usize].1;
+            let what = if !(p.n.is_finite() && p.n > 0.0) {
+                format!("number density n = {:e} is not positive and finite", p.n)
+            } else if !p.e.is_finite() || !p.x.is_finite() || !p.v.is_finite() {
+                format!("non-finite state (e = {:e})", p.e)
+            } else {
+                format!(
+                    "P + p_ref = {:e} <= 0 (rho = {:e}, e = {:e}): no real sound speed",
+                    p.p + eos.p_ref,
+                    p.rho,
+                    p.e
+                )
+            };
+            return Err(self.blow_up(i, what));
         }
         Ok(())
     }
@@ -781,7 +802,7 @@ impl<V: Vector> Simulation<V> {
     /// last rate evaluation (at the step's predicted state, an O(dt^2) difference from the
     /// final state), so a snapshot costs no neighbour pass.
     pub fn snapshot_with(&mut self, n_sum: bool) -> Snapshot {
-        let (eta, inv_d) = (self.setup.eta, -1.0 / V::DIM as f64);
+        let eta = self.setup.eta;
         let np = self.x.len();
         let mut s = Snapshot {
             dim: V::DIM,
@@ -823,7 +844,7 @@ impl<V: Vector> Simulation<V> {
             s.p[k] = p;
             s.e[k] = self.e[i];
             s.c[k] = eos.c2(rho, p).max(0.0).sqrt();
-            s.h[k] = eta * self.n[i].powf(inv_d);
+            s.h[k] = eta * V::inv_dim_root(self.n[i]);
             s.mass[k] = self.m[i];
             s.phase[k] = self.phase[i];
             s.boundary[k] = self.boundary[i];

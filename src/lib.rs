@@ -12,6 +12,7 @@ pub mod grid;
 pub mod headless;
 pub mod progress;
 pub mod recording;
+pub mod report;
 pub mod riemann;
 pub mod sph;
 pub mod tui;

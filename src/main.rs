@@ -25,6 +25,8 @@ Examples:
   sphview --headless --case cases/liquid-gas.toml --save lg.rrd
                                             headless, recording to lg.rrd (open it with `rerun lg.rrd`)
 
+  sphview reference --case cases/chamber-air-air.toml --out runs/ref
+                                            the grid reference alone (cached in .sphview-cache/)
   sphview bench --quick                     a short speed-against-error ladder into bench/
   sphview bench                             the full ladders (the 2D chamber at 100 per unit takes minutes)
 
@@ -79,6 +81,8 @@ struct Cli {
 enum Command {
     /// Speed against error: resolution ladders, thread and size scaling, CSV, SVG and a report.
     Bench(sphview::bench::BenchArgs),
+    /// The grid (ALE multi-material) reference of a case alone: computed or read from the cache, its fields written as CSV.
+    Reference(sphview::grid::ReferenceArgs),
 }
 
 fn main() -> ExitCode {
@@ -137,6 +141,10 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match &cli.command {
         Some(Command::Bench(args)) => {
             sphview::bench::run(args)?;
+            return Ok(ExitCode::SUCCESS);
+        }
+        Some(Command::Reference(args)) => {
+            sphview::grid::run_reference(args)?;
             return Ok(ExitCode::SUCCESS);
         }
         None => {}

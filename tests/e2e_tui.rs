@@ -200,3 +200,91 @@ fn tui_steers_the_solver_and_leaves_a_complete_recording() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Not a test but a benchmark (run with `--ignored --nocapture`): solver steps per second in
+/// the TUI with recording on, against headless without recording, on the 2D chamber at 50 per
+/// unit length, alternating twice. The pseudo-terminal is drained without parsing, so the
+/// figure does not include a terminal emulator's cost.
+#[test]
+#[ignore]
+fn tui_speed_against_headless() {
+    let t_end = std::env::var("SPHVIEW_BENCH_T_END").unwrap_or_else(|_| "0.15".into());
+    let dir = std::env::temp_dir().join(format!("sphview-tui-speed-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let common = [
+        "--case",
+        "cases/chamber-air-air.toml",
+        "--set",
+        "reference.kind=none",
+    ];
+    for round in 1..=2 {
+        let start = Instant::now();
+        let out = Command::new(env!("CARGO_BIN_EXE_sphview"))
+            .args(["--headless", "--quiet"])
+            .args(common)
+            .args(["--set", &format!("time.t_end={t_end}"), "--out"])
+            .arg(dir.join("headless"))
+            .output()
+            .unwrap();
+        let headless = start.elapsed().as_secs_f64();
+        let text = String::from_utf8_lossy(&out.stdout);
+        let steps: u64 = text
+            .split(" steps to")
+            .next()
+            .and_then(|s| s.rsplit(' ').next())
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(0);
+
+        let (master, slave) = openpty();
+        let stdio = || Stdio::from(slave.try_clone().unwrap());
+        let start = Instant::now();
+        let mut child = {
+            let mut cmd = Command::new(env!("CARGO_BIN_EXE_sphview"));
+            cmd.args(common)
+                .args(["--set", &format!("time.t_end={t_end}"), "--save"])
+                .arg(dir.join("tui.rrd"))
+                .env("TERM", "xterm-256color")
+                .stdin(stdio())
+                .stdout(stdio())
+                .stderr(stdio());
+            use std::os::unix::process::CommandExt;
+            // SAFETY: only async-signal-safe calls between fork and exec.
+            unsafe {
+                cmd.pre_exec(|| {
+                    libc::setsid();
+                    libc::ioctl(0, libc::TIOCSCTTY as _, 0);
+                    Ok(())
+                });
+            }
+            cmd.spawn().unwrap()
+        };
+        let mut reader = std::fs::File::from(master.try_clone().unwrap());
+        let mut keys = std::fs::File::from(master.try_clone().unwrap());
+        let mut buf = vec![0u8; 1 << 16];
+        // The screen is diffed cell by cell, so a word may reach the stream in pieces: parse it.
+        let mut parser = vt100::Parser::new(
+            std::num::NonZeroU16::new(ROWS).unwrap(),
+            std::num::NonZeroU16::new(COLS).unwrap(),
+            0,
+        );
+        let tui = loop {
+            let n = reader.read(&mut buf).unwrap_or(0);
+            parser.process(&buf[..n]);
+            if parser.screen().contents().contains("FINISHED") {
+                break start.elapsed().as_secs_f64();
+            }
+            assert!(start.elapsed().as_secs() < 600, "the TUI did not finish");
+        };
+        keys.write_all(b"q").unwrap();
+        // Keep draining until it exits.
+        std::thread::spawn(move || while reader.read(&mut buf).unwrap_or(0) > 0 {});
+        let _ = child.wait();
+        println!(
+            "round {round}: {steps} steps; headless (no recording) {headless:.2} s = {:.2} steps/s; TUI with recording {tui:.2} s = {:.2} steps/s; TUI / headless = {:.0} %",
+            steps as f64 / headless,
+            steps as f64 / tui,
+            100.0 * headless / tui
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -110,7 +110,7 @@ pub fn run_reference(args: &ReferenceArgs) -> anyhow::Result<()> {
         let exact = validation::exact_reference(&case)?;
         let exact_l1 = exact.as_ref().map(|ex| l1_exact(&c.grid, ex));
         write_1d(&out, &c.grid)?;
-        summary_text(&mut text, &c, &c.grid.info, started, &out, false);
+        summary_text(&mut text, &c, &c.grid.info, started, false);
         if let (Some(ex), Some(l1)) = (&exact, exact_l1) {
             let valid = c.grid.t <= ex.valid_until;
             let _ = writeln!(
@@ -170,7 +170,7 @@ pub fn run_reference(args: &ReferenceArgs) -> anyhow::Result<()> {
             }
         );
         write_2d(&out, g)?;
-        summary_text(&mut text, &c, &g.info, started, &out, true);
+        summary_text(&mut text, &c, &g.info, started, true);
         Summary {
             case: &case.name,
             case_file: case.file(),
@@ -186,6 +186,12 @@ pub fn run_reference(args: &ReferenceArgs) -> anyhow::Result<()> {
             exact_l1: None,
         }
     };
+    let _ = writeln!(
+        text,
+        "  wrote {}/reference.csv{}, reference.json",
+        out.display(),
+        if case.dim == 2 { ", axis.csv" } else { "" }
+    );
     let json = serde_json::to_string_pretty(&summary)?;
     super::cache::write_atomic(&out.join("reference.json"), json.as_bytes())?;
     print!("{text}");
@@ -207,7 +213,6 @@ fn summary_text<G>(
     c: &Cached<G>,
     info: &RunInfo,
     started: Instant,
-    out: &Path,
     two_d: bool,
 ) {
     if c.hit {
@@ -223,7 +228,7 @@ fn summary_text<G>(
     } else {
         let _ = writeln!(
             text,
-            "  computed: {} steps (cfl {}) in {:.1} s{}",
+            "  computed: {} steps (cfl {}) in {:.2} s{}",
             info.steps,
             info.cfl,
             info.wall_s,
@@ -249,12 +254,6 @@ fn summary_text<G>(
         } else {
             String::new()
         }
-    );
-    let _ = writeln!(
-        text,
-        "  wrote {}/reference.csv{}, reference.json",
-        out.display(),
-        if two_d { ", axis.csv" } else { "" }
     );
 }
 

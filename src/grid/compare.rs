@@ -23,7 +23,7 @@ pub struct GridComparison {
     /// `plane` divided by the maximum of |grid field| over the mesh.
     pub plane_scaled: L1Fields,
     pub plane_particles: usize,
-    /// Over fluid particles with `|y| < dx_sph / 2`, `x > 0`, against the grid at `(x, 0)`
+    /// Over fluid particles of the row `0 <= y < dx_sph`, `x >= 0`, against the grid at `(x, 0)`
     /// (1D: those with `x > 0`).
     pub axis: L1Fields,
     /// `axis` divided by the maximum of |grid field| along the semi-axis.
@@ -75,7 +75,7 @@ fn l1(
 }
 
 /// SPH particles (positions `x, y`, fields, `fluid` false for boundary particles) against a
-/// 2D reference; `dx_sph` is the lattice spacing, which sets the axis strip `|y| < dx_sph/2`.
+/// 2D reference; `dx_sph` is the lattice spacing, which sets the axis row `0 <= y < dx_sph`.
 #[allow(clippy::too_many_arguments)]
 pub fn compare_2d(
     x: &[f64],
@@ -89,10 +89,12 @@ pub fn compare_2d(
 ) -> GridComparison {
     let n = x.len();
     let plane_idx: Vec<usize> = (0..n).filter(|&i| fluid[i]).collect();
+    // The lattice row on or just above the axis (`0 <= y < dx`): a strip `|y| < dx/2` would
+    // put the two rows at `y = +-dx/2` of a lattice laid from a corner on its very edges.
     let axis_idx: Vec<usize> = plane_idx
         .iter()
         .copied()
-        .filter(|&i| x[i] > 0.0 && y[i].abs() < 0.5 * dx_sph)
+        .filter(|&i| x[i] >= 0.0 && y[i] >= -1e-9 * dx_sph && y[i] < dx_sph * (1.0 - 1e-9))
         .collect();
     let at = |i: usize, yy: f64| {
         let s = grid.sample(x[i], yy);

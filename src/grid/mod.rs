@@ -24,9 +24,10 @@
 //!   uniform-pressure, uniform-velocity interface exactly uniform (to round-off).
 //! - 2D (`solve.rs`): the same 1D sweeps along rows and columns (rows in parallel; results do
 //!   not depend on the thread count), each step the mean of the two sweep orders, which keeps
-//!   x <-> y symmetry to the bit. Reflecting walls on the domain boundary; optionally a
+//!   x <-> y symmetry to the bit (and, for a state symmetric to the bit, lets one order give
+//!   the other by a transpose: half the work, same bits). Reflecting walls on the domain boundary; optionally a
 //!   quarter domain `x, y >= 0` with mirror walls on the axes.
-//! - Time step: `dt = cfl dx / max(|u|, |v|) + c`, `cfl = DEFAULT_CFL`.
+//! - Time step: `dt = cfl dx / max over cells of (max(|u|, |v|) + c)`, `cfl = DEFAULT_CFL`.
 //!
 //! Results are cached on disk by the physical content of the case (`cache.rs`), compared with
 //! SPH particles by `compare.rs`, and written by the `sphview reference` command (`cli.rs`).
@@ -67,8 +68,8 @@ use solve::{Cons, RunStats};
 
 /// Version of the solver, part of every cache key: change it whenever a change to the solver
 /// changes its results.
-pub const SOLVER_VERSION: u32 = 1;
-/// Courant number of the time step, `dt max(|u|, |v|) + c) / dx` (each 1D sweep's Lagrangian
+pub const SOLVER_VERSION: u32 = 2;
+/// Courant number of the time step, `dt (max(|u|, |v|) + c) / dx` (each 1D sweep's Lagrangian
 /// step and remap are stable to about 1). 0.8 is more accurate than 0.5 (the remap diffuses
 /// less at larger Courant numbers: air-air L1(rho) -8 % at every resolution) and ran every
 /// case in `cases/` and `cases/hard/` (Leblanc, water-air, 123, strong blast).

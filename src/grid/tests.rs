@@ -638,53 +638,11 @@ fn compare_2d_of_the_reference_with_itself_is_zero() {
     );
 }
 
+/// The hard tubes of `cases/hard/` (Leblanc's 1e9 pressure ratio, water-air, the 123 problem's
+/// near vacuum, a strong blast, liquid-gas at 1e4) run to their end at 400 cells, conserving.
+/// A failure means the reference lost robustness (a face state, the impedances or the remap).
 #[test]
-#[ignore = "timing, not a test"]
-fn measure_speed() {
-    let case = load("air-air.toml", &[]);
-    let t0 = std::time::Instant::now();
-    let g = solve_1d(&case, 3200, &mut |_| {}).unwrap();
-    let s = t0.elapsed().as_secs_f64();
-    eprintln!(
-        "1D 3200: {} steps {s:.3} s, {:.1} ns per cell-step",
-        g.info.steps,
-        s * 1e9 / (g.info.steps as f64 * 3200.0)
-    );
-    let case = load("chamber-air-air.toml", &["time.t_end=0.2"]);
-    let t0 = std::time::Instant::now();
-    let g = solve_2d(&case, 40, false, &mut |_| {}).unwrap();
-    let s = t0.elapsed().as_secs_f64();
-    let cells = (g.nx * g.ny) as f64;
-    eprintln!(
-        "2D 40 full: {} steps {s:.3} s, {:.1} ns per cell-step ({} threads)",
-        g.info.steps,
-        s * 1e9 / (g.info.steps as f64 * cells),
-        rayon::current_num_threads()
-    );
-}
-
-#[test]
-#[ignore = "writes profiles to /tmp for a look"]
-fn dump_profiles() {
-    for (name, n) in [("air-air.toml", 400), ("liquid-gas.toml", 400)] {
-        let case = load(name, &[]);
-        let ex = exact_reference(&case).unwrap().unwrap();
-        let g = solve_1d(&case, n, &mut |_| {}).unwrap();
-        let mut s = String::from("x,rho,u,p,e,alpha,rho_x,u_x,p_x,e_x\n");
-        for i in 0..g.x.len() {
-            let e = ex.at(g.x[i], g.t);
-            s += &format!(
-                "{},{},{},{},{},{},{},{},{},{}\n",
-                g.x[i], g.rho[i], g.u[i], g.p[i], g.e[i], g.alpha[i], e[0], e[1], e[2], e[3]
-            );
-        }
-        std::fs::write(format!("/tmp/grid-{name}.csv"), s).unwrap();
-    }
-}
-
-#[test]
-#[ignore = "robustness probe on the hard cases"]
-fn probe_hard() {
+fn the_hard_tubes_run() {
     for name in [
         "leblanc",
         "liquid-gas-1e4",
@@ -692,59 +650,19 @@ fn probe_hard() {
         "strong-blast",
         "water-air",
     ] {
-        let case = Case::load(&case_path(&format!("hard/{name}.toml")), &[]).unwrap();
-        let ex = exact_reference(&case).ok().flatten();
-        for n in [100, 400, 1600] {
-            match solve_1d(&case, n, &mut |_| {}) {
-                Ok(g) => {
-                    let l1 = ex.as_ref().map(|ex| {
-                        let (mut s, mut m) = (0.0, 0.0f64);
-                        let mut cnt = 0;
-                        for i in 0..g.x.len() {
-                            if g.x[i] < 0.0 || g.x[i] > 1.0 && name == "one-two-three" {
-                                continue;
-                            }
-                            let e = ex.at(g.x[i], g.t)[0];
-                            s += (g.rho[i] - e).abs();
-                            m = m.max(e.abs());
-                            cnt += 1;
-                        }
-                        s / cnt as f64 / m
-                    });
-                    eprintln!(
-                        "{name} {n}: ok, {} steps, scaled L1(rho) {l1:?}, drift {:?}",
-                        g.info.steps,
-                        g.info.conservation.drift()
-                    );
-                }
-                Err(e) => eprintln!("{name} {n}: FAILED {e:#}"),
-            }
+        let path = case_path(&format!("hard/{name}.toml"));
+        if !path.exists() {
+            eprintln!("{} is missing: skipped", path.display());
+            continue;
         }
-    }
-}
-
-#[test]
-#[ignore = "the chamber to t = 0.5 at 50..400 per unit (minutes)"]
-fn probe_chamber_full_time() {
-    let case = load("chamber-air-air.toml", &[]);
-    let mut prev: Option<Grid2D> = None;
-    for n in [50, 100, 200, 400] {
-        let t0 = std::time::Instant::now();
-        let g = solve_2d(&case, n, true, &mut |_| {}).unwrap();
-        let s = t0.elapsed().as_secs_f64();
-        let d = prev.as_ref().map(|p| axis_difference(p, &g));
-        eprintln!(
-            "chamber t=0.5 quarter {n}: {} steps, {s:.1} s wall, axis L1(rho) vs previous {d:?}, drift {:?}",
-            g.info.steps,
-            g.info.conservation.drift()
+        let case = Case::load(&path, &[]).unwrap_or_else(|e| panic!("{e}"));
+        let g = solve_1d(&case, 400, &mut |_| {}).unwrap_or_else(|e| panic!("{name}: {e:#}"));
+        let d = g.info.conservation.drift();
+        assert!(
+            d.mass.abs() < 1e-12 && d.energy.abs() < 1e-12 && d.momentum[0].abs() < 1e-12,
+            "{name}: {d:?}"
         );
-        let (x, f) = g.axis_profile();
-        let mut csv = String::from("x,rho,u,p,e\n");
-        for i in 0..x.len() {
-            csv += &format!("{},{},{},{},{}\n", x[i], f[0][i], f[1][i], f[2][i], f[3][i]);
-        }
-        std::fs::write(format!("/tmp/chamber-axis-{n}.csv"), csv).unwrap();
-        prev = Some(g);
+        assert!(g.rho.iter().all(|r| *r > 0.0) && g.p.iter().all(|p| p.is_finite()));
     }
 }
 
@@ -886,9 +804,11 @@ fn reference_keys_are_validated_in_the_house_style() {
         &["reference.cells_per_unit=200", "reference.quarter=true"],
     );
     assert_eq!(settings(&ok), (200, true));
+    let whole = load("chamber-air-air.toml", &["reference.quarter=false"]);
+    assert!(!settings(&whole).1);
     assert_eq!(
-        settings(&load("chamber-air-air.toml", &[])),
-        (DEFAULT_CELLS_2D, false)
+        settings(&load("air-air.toml", &[])),
+        (DEFAULT_CELLS_1D, false)
     );
     // A resolution that does not divide the domain into whole cells is refused.
     let err = solve_2d(&ok, 3, true, &mut |_| {}).unwrap_err().to_string();
@@ -896,4 +816,63 @@ fn reference_keys_are_validated_in_the_house_style() {
         err.contains("reference.cells_per_unit = 3") && err.contains("whole number"),
         "{err}"
     );
+}
+
+#[test]
+fn the_reference_command_writes_its_files() {
+    let out = temp_cache("cli");
+    let args = |case: &str, set: &[&str], cells: usize, quarter: bool| ReferenceArgs {
+        case: case_path(case),
+        set: set.iter().map(|s| s.to_string()).collect(),
+        cells: Some(cells),
+        quarter,
+        out: Some(out.clone()),
+        no_cache: true,
+        quiet: true,
+    };
+    run_reference(&args("air-air.toml", &[], 200, false)).unwrap();
+    let csv = std::fs::read_to_string(out.join("reference.csv")).unwrap();
+    assert!(csv.starts_with("x,rho,u,p,e,alpha\n"));
+    assert_eq!(csv.lines().count(), 201);
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("reference.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["cells_per_unit"], 200);
+    assert!(json["exact_l1"][0][0].as_f64().unwrap() < 5e-3);
+
+    run_reference(&args("chamber-air-air.toml", &["time.t_end=0.1"], 10, true)).unwrap();
+    let csv = std::fs::read_to_string(out.join("reference.csv")).unwrap();
+    assert!(csv.starts_with("x,y,rho,u,v,p,e,alpha\n"));
+    assert_eq!(csv.lines().count(), 1 + 25 * 25);
+    let axis = std::fs::read_to_string(out.join("axis.csv")).unwrap();
+    assert!(axis.starts_with("x,rho,u,p,e\n"));
+    assert_eq!(axis.lines().count(), 1 + 25);
+    // --quarter on a 1D case is refused.
+    assert!(run_reference(&args("air-air.toml", &[], 200, true)).is_err());
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// The 2D liquid-gas chamber (the study's next step: density ratio 20, pressure ratio 100,
+/// stiffened liquid) runs to its end on the quarter, conserving, with the volume fraction in
+/// [0, 1].
+#[test]
+fn the_liquid_gas_chamber_runs() {
+    let path = case_path("chamber-liquid-gas.toml");
+    if !path.exists() {
+        return;
+    }
+    let case = Case::load(&path, &[]).unwrap();
+    let g = solve_2d(&case, 40, true, &mut |_| {}).unwrap();
+    assert_conserved(&g.info.conservation, "liquid-gas chamber");
+    let (amin, amax) = g
+        .alpha
+        .iter()
+        .fold((1.0f64, 0.0f64), |(a, b), x| (a.min(*x), b.max(*x)));
+    assert!(amin > -1e-12 && amax < 1.0 + 1e-12, "alpha {amin} {amax}");
+    // Phase 0 is the gas. The liquid (a quarter square of 0.25) expands as its pressure
+    // drops from 1e9 towards the gas's: by about (1.6e9 / 6.3e8)^(1/4.4) = 1.24 if it fell all
+    // the way; mixed cells expand both phases alike (`D alpha/Dt = 0`), which adds some.
+    let liquid: f64 = g.alpha.iter().map(|a| 1.0 - a).sum::<f64>() * g.dx * g.dx;
+    assert!(liquid > 0.25 && liquid < 0.45, "liquid volume {liquid}");
+    assert!(g.p.iter().all(|p| p.is_finite()) && g.rho.iter().all(|r| *r > 0.0));
 }

@@ -27,6 +27,7 @@ Examples:
 
   sphview reference --case cases/chamber-air-air.toml --out runs/ref
                                             the grid reference alone (cached in .sphview-cache/)
+  sphview report --quick --out report       the study rerun in about a minute (the full report: minutes)
   sphview bench --quick                     a short speed-against-error ladder into bench/
   sphview bench                             the full ladders (the 2D chamber at 100 per unit takes minutes)
 
@@ -83,6 +84,8 @@ enum Command {
     Bench(sphview::bench::BenchArgs),
     /// The grid (ALE multi-material) reference of a case alone: computed or read from the cache, its fields written as CSV.
     Reference(sphview::grid::ReferenceArgs),
+    /// Rerun the study (1D tubes, the 2D chamber against the grid reference) into a report with figures and tables.
+    Report(sphview::report::ReportArgs),
 }
 
 fn main() -> ExitCode {
@@ -145,6 +148,10 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         }
         Some(Command::Reference(args)) => {
             sphview::grid::run_reference(args)?;
+            return Ok(ExitCode::SUCCESS);
+        }
+        Some(Command::Report(args)) => {
+            sphview::report::run(args)?;
             return Ok(ExitCode::SUCCESS);
         }
         None => {}

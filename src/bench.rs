@@ -557,6 +557,7 @@ fn speed_run(case: &Case) -> anyhow::Result<SpeedRun> {
         out_dir: None,
         progress: false,
         stop: None,
+        stepping: None,
     };
     let cpu0 = cpu::process_seconds();
     let res = headless::run(case, &opts, &mut NoObserver).with_context(|| {

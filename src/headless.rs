@@ -76,7 +76,7 @@ pub struct Summary {
 pub fn courant_warning(info: &StepInfo) -> Option<String> {
     (info.courant > 1.0).then(|| {
         format!(
-            "the fixed dt = {:e} runs at Courant number {:.2} > 1 (step {}, t = {:.4e}): results may be unstable; a safe dt is about {:.1e} (time.dt)",
+            "the fixed dt = {:e} runs at Courant number {:.3} > 1 (step {}, t = {:.4e}): results may be unstable; a safe dt is about {:.1e} (time.dt)",
             info.dt,
             info.courant,
             info.step,
@@ -94,6 +94,8 @@ pub struct RunOptions {
     pub progress: bool,
     /// Set from a Ctrl-C handler to stop the run and keep what it has.
     pub stop: Option<Arc<AtomicBool>>,
+    /// Set by the run once it steps (before that, a Ctrl-C has nothing to keep: see main).
+    pub stepping: Option<Arc<AtomicBool>>,
 }
 
 /// The result of a run, kept in memory for tests and benchmarks.
@@ -203,6 +205,9 @@ pub fn run(
     } else {
         indicatif::ProgressBar::hidden()
     };
+    if let Some(flag) = &opts.stepping {
+        flag.store(true, Ordering::Relaxed);
+    }
     let start = Instant::now();
     let mut pairs = 0u64;
     let mut max_courant: f64 = 0.0;

@@ -197,9 +197,17 @@ fn report_recordings(files: &[PathBuf], written: u64, dropped: u64) {
 
 fn run_headless(cli: &Cli, case: &Case) -> anyhow::Result<ExitCode> {
     let stop = Arc::new(AtomicBool::new(false));
+    let stepping = Arc::new(AtomicBool::new(false));
     {
-        let stop = stop.clone();
-        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed));
+        // Ctrl-C while stepping stops the run and keeps what it has; before the run steps (a
+        // grid reference being computed) or a second time, it ends the program at once.
+        let (stop, stepping) = (stop.clone(), stepping.clone());
+        let _ = ctrlc::set_handler(move || {
+            if !stepping.load(Ordering::Relaxed) || stop.swap(true, Ordering::Relaxed) {
+                eprintln!("interrupted");
+                std::process::exit(130);
+            }
+        });
     }
     let out_dir = cli
         .out
@@ -209,6 +217,7 @@ fn run_headless(cli: &Cli, case: &Case) -> anyhow::Result<ExitCode> {
         out_dir: Some(out_dir.clone()),
         progress: !cli.quiet,
         stop: Some(stop.clone()),
+        stepping: Some(stepping.clone()),
     };
     let print = |res: &headless::RunResult| {
         print!("{}", headless::table(&res.summary));

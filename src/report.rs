@@ -175,6 +175,7 @@ impl Ctx {
                 out_dir: None,
                 progress: false,
                 stop: None,
+                stepping: None,
             },
             &mut NoObserver,
         )?;
@@ -266,7 +267,7 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
     let started = Instant::now();
     std::fs::create_dir_all(&args.out)
         .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", args.out.display()))?;
-    let jobs = tubes::JOBS + chamber::jobs(args.quick);
+    let jobs = tubes::JOBS + chamber::JOBS;
     let bar = crate::progress::counter(jobs as u64, "report");
     bar.enable_steady_tick(std::time::Duration::from_millis(500));
     let mut ctx = Ctx {

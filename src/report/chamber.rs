@@ -72,9 +72,7 @@ const VARIANTS: [(&str, &str, &[&str]); 5] = [
 ];
 
 /// Progress jobs of this section: the grid reference and the runs.
-pub fn jobs(_quick: bool) -> usize {
-    1 + 3 + VARIANTS.len()
-}
+pub const JOBS: usize = 1 + 3 + VARIANTS.len();
 
 /// The grid reference and what is read off its x semi-axis.
 struct Reference {

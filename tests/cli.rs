@@ -54,7 +54,12 @@ fn headless_run_writes_profiles_and_summary() {
         assert!(summary.get(key).is_some(), "summary.json lacks {key}");
     }
     assert_eq!(summary["steps"], 100);
-    assert!(!dir.join(".profiles.csv.tmp").exists());
+    let leftovers = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+        .count();
+    assert_eq!(leftovers, 0, "a temporary file was left behind");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

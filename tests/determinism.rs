@@ -13,7 +13,10 @@ fn run_on(threads: usize, steps: usize) -> Snapshot {
         &["resolution.per_unit_length=25".into()],
     )
     .unwrap();
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
     pool.install(|| {
         let mut sim = AnySimulation::new(&case).unwrap();
         for _ in 0..steps {
@@ -40,7 +43,11 @@ fn one_and_two_threads_agree_bit_for_bit() {
     for (name, x, y) in fields {
         assert_eq!(x.len(), y.len());
         for (i, (p, q)) in x.iter().zip(y.iter()).enumerate() {
-            assert_eq!(p.to_bits(), q.to_bits(), "{name}[{i}]: {p} (1 thread) vs {q} (2 threads)");
+            assert_eq!(
+                p.to_bits(),
+                q.to_bits(),
+                "{name}[{i}]: {p} (1 thread) vs {q} (2 threads)"
+            );
         }
     }
     // The chamber has moved: the comparison is not of an initial state.

@@ -33,6 +33,27 @@ fn openpty() -> (OwnedFd, OwnedFd) {
     unsafe { (OwnedFd::from_raw_fd(master), OwnedFd::from_raw_fd(slave)) }
 }
 
+/// Starts the binary with `args` on the terminal `slave`, as its controlling terminal.
+fn spawn_on(slave: &OwnedFd, args: &[std::ffi::OsString]) -> std::process::Child {
+    let stdio = || Stdio::from(slave.try_clone().unwrap());
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_sphview"));
+    cmd.args(args)
+        .env("TERM", "xterm-256color")
+        .stdin(stdio())
+        .stdout(stdio())
+        .stderr(stdio());
+    use std::os::unix::process::CommandExt;
+    // SAFETY: only async-signal-safe calls between fork and exec.
+    unsafe {
+        cmd.pre_exec(|| {
+            libc::setsid();
+            libc::ioctl(0, libc::TIOCSCTTY as _, 0);
+            Ok(())
+        });
+    }
+    cmd.spawn().expect("starts")
+}
+
 struct Screen {
     parser: vt100::Parser,
     rx: mpsc::Receiver<Vec<u8>>,
@@ -74,32 +95,18 @@ fn tui_steers_the_solver_and_leaves_a_complete_recording() {
     std::fs::create_dir_all(&dir).unwrap();
     let rrd = dir.join("e2e.rrd");
     let (master, slave) = openpty();
-    let stdio = || Stdio::from(slave.try_clone().unwrap());
-    let mut child = {
-        let mut cmd = Command::new(env!("CARGO_BIN_EXE_sphview"));
-        cmd.args([
-            "--case",
-            "cases/air-air.toml",
-            "--set",
-            "time.t_end=5.0",
-            "--save",
-        ])
-        .arg(&rrd)
-        .env("TERM", "xterm-256color")
-        .stdin(stdio())
-        .stdout(stdio())
-        .stderr(stdio());
-        use std::os::unix::process::CommandExt;
-        // SAFETY: only async-signal-safe calls between fork and exec.
-        unsafe {
-            cmd.pre_exec(|| {
-                libc::setsid();
-                libc::ioctl(0, libc::TIOCSCTTY as _, 0);
-                Ok(())
-            });
-        }
-        cmd.spawn().expect("starts")
-    };
+    let args: Vec<std::ffi::OsString> = [
+        "--case",
+        "cases/air-air.toml",
+        "--set",
+        "time.t_end=5.0",
+        "--save",
+    ]
+    .iter()
+    .map(|a| a.into())
+    .chain([rrd.clone().into_os_string()])
+    .collect();
+    let mut child = spawn_on(&slave, &args);
     let (tx, rx) = mpsc::channel();
     let mut reader = std::fs::File::from(master.try_clone().unwrap());
     std::thread::spawn(move || {
@@ -236,28 +243,18 @@ fn tui_speed_against_headless() {
             .unwrap_or(0);
 
         let (master, slave) = openpty();
-        let stdio = || Stdio::from(slave.try_clone().unwrap());
         let start = Instant::now();
-        let mut child = {
-            let mut cmd = Command::new(env!("CARGO_BIN_EXE_sphview"));
-            cmd.args(common)
-                .args(["--set", &format!("time.t_end={t_end}"), "--save"])
-                .arg(dir.join("tui.rrd"))
-                .env("TERM", "xterm-256color")
-                .stdin(stdio())
-                .stdout(stdio())
-                .stderr(stdio());
-            use std::os::unix::process::CommandExt;
-            // SAFETY: only async-signal-safe calls between fork and exec.
-            unsafe {
-                cmd.pre_exec(|| {
-                    libc::setsid();
-                    libc::ioctl(0, libc::TIOCSCTTY as _, 0);
-                    Ok(())
-                });
-            }
-            cmd.spawn().unwrap()
-        };
+        let args: Vec<std::ffi::OsString> = common
+            .iter()
+            .map(|a| a.into())
+            .chain([
+                "--set".into(),
+                format!("time.t_end={t_end}").into(),
+                "--save".into(),
+            ])
+            .chain([dir.join("tui.rrd").into_os_string()])
+            .collect();
+        let mut child = spawn_on(&slave, &args);
         let mut reader = std::fs::File::from(master.try_clone().unwrap());
         let mut keys = std::fs::File::from(master.try_clone().unwrap());
         let mut buf = vec![0u8; 1 << 16];

@@ -15,9 +15,7 @@
 //! u64, then the fields (1D: x rho u p e alpha; 2D: rho u v p e alpha). Written to a temporary
 //! file in the same directory and renamed, so that a reader never sees half a file.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use super::{Conservation, DEFAULT_CFL, Grid1D, Grid2D, RunInfo, SOLVER_VERSION, Totals};
 use crate::case::Case;
@@ -242,32 +240,7 @@ fn decode(bytes: &[u8], key: &str, nfields: usize) -> Option<Stored> {
     })
 }
 
-static TMP_COUNTER: AtomicU64 = AtomicU64::new(0);
-
-/// Writes through a temporary file unique to this process and call, then renames.
-pub(super) fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = path.parent().unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir)?;
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().to_string())
-        .unwrap_or_default();
-    let tmp = dir.join(format!(
-        ".{name}.{}.{}.tmp",
-        std::process::id(),
-        TMP_COUNTER.fetch_add(1, Ordering::Relaxed)
-    ));
-    let res = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if res.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    res
-}
+pub(super) use crate::headless::write_atomic;
 
 fn store(path: &Path, key: &str, s: &Stored) -> Option<String> {
     write_atomic(path, &encode(key, s))

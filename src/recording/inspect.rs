@@ -40,7 +40,8 @@ impl Contents {
     }
 }
 
-fn strings_of(chunk: &Chunk, out: &mut Vec<String>) {
+/// Every string of a chunk's components.
+pub(crate) fn strings_of(chunk: &Chunk, out: &mut Vec<String>) {
     for array in chunk.components().list_arrays() {
         if let Some(strings) = array
             .values()

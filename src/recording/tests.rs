@@ -204,17 +204,7 @@ struct Decoded {
     blueprint_strings: Vec<String>,
 }
 
-fn strings_of(chunk: &Chunk, out: &mut Vec<String>) {
-    for array in chunk.components().list_arrays() {
-        if let Some(strings) = array
-            .values()
-            .as_any()
-            .downcast_ref::<rerun::external::arrow::array::StringArray>()
-        {
-            out.extend(strings.iter().flatten().map(str::to_owned));
-        }
-    }
-}
+use super::inspect::strings_of;
 
 fn decode(path: &Path) -> Decoded {
     let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
@@ -284,10 +274,13 @@ impl Decoded {
 /// Checks `files` with the real Rerun CLI; returns false (after printing why) if it cannot run.
 fn cli_verify(files: &[PathBuf]) -> bool {
     // CI lays shared/ beside the clone; a developer's checkout has it at /work/shared.
-    let tool = [Path::new("../shared/tools/rrd-verify"), Path::new("/work/shared/tools/rrd-verify")]
-        .into_iter()
-        .find(|p| p.exists())
-        .unwrap_or(Path::new("../shared/tools/rrd-verify"));
+    let tool = [
+        Path::new("../shared/tools/rrd-verify"),
+        Path::new("/work/shared/tools/rrd-verify"),
+    ]
+    .into_iter()
+    .find(|p| p.exists())
+    .unwrap_or(Path::new("../shared/tools/rrd-verify"));
     if !tool.exists() {
         eprintln!("skipping CLI check: {} not found", tool.display());
         return false;

@@ -572,7 +572,17 @@ fn speed_run(case: &Case) -> anyhow::Result<SpeedRun> {
     let scaled = case.validate.scaled;
     // Errors only of a run that reached t_end with the exact comparison still valid.
     let errors = s.errors.as_ref().filter(|e| finished && e.valid);
-    let l1 = ["rho", "u", "p"].map(|f| errors.and_then(|e| e.l1(f, scaled)));
+    let mut l1 = ["rho", "u", "p"].map(|f| errors.and_then(|e| e.l1(f, scaled)));
+    // A 2D case judged against the grid reference: L1 along the +x semi-axis (the study's
+    // profiles); the grid comparison has no velocity column.
+    let grid = s
+        .grid_errors
+        .as_ref()
+        .filter(|_| finished && s.errors.is_none());
+    if let Some(g) = grid {
+        let a = if scaled { g.axis_scaled } else { g.axis };
+        l1 = [Some(a.rho), None, Some(a.p)];
+    }
     let mut status = status_name(s.status).to_string();
     if finished && s.errors.as_ref().is_some_and(|e| !e.valid) {
         status = "exact-invalid".to_string();
@@ -589,10 +599,15 @@ fn speed_run(case: &Case) -> anyhow::Result<SpeedRun> {
         particle_steps_per_s: s.particle_steps_per_s,
         pair_interactions_per_s: s.pair_interactions_per_s,
         threads: s.threads,
-        l1_kind: s
-            .errors
-            .as_ref()
-            .map(|_| if scaled { "scaled" } else { "absolute" }),
+        l1_kind: match (&s.errors, grid) {
+            (Some(_), _) => Some(if scaled { "scaled" } else { "absolute" }),
+            (None, Some(_)) => Some(if scaled {
+                "grid axis scaled"
+            } else {
+                "grid axis"
+            }),
+            (None, None) => None,
+        },
         l1,
         order: [None; 3],
     })

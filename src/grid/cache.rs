@@ -263,58 +263,78 @@ pub fn cached_2d_with(
     progress: &mut dyn FnMut(f64),
 ) -> anyhow::Result<Cached<Grid2D>> {
     let key = key(case, cells_per_unit, quarter);
-    let path = file_for(dir, 2, &key);
+    cached_or_computed(
+        dir,
+        2,
+        key,
+        |s| {
+            let mut f = s.fields.into_iter();
+            let mut next = || f.next().unwrap_or_default();
+            Grid2D {
+                nx: s.nx as usize,
+                ny: s.ny as usize,
+                x0: s.x0,
+                y0: s.y0,
+                dx: s.dx,
+                rho: next(),
+                u: next(),
+                v: next(),
+                p: next(),
+                e: next(),
+                alpha: next(),
+                t: s.t,
+                quarter: s.quarter,
+                info: s.info,
+            }
+        },
+        || super::solve_2d(case, cells_per_unit, quarter, progress),
+        |grid| Stored {
+            dim: 2,
+            quarter: grid.quarter,
+            nx: grid.nx as u64,
+            ny: grid.ny as u64,
+            x0: grid.x0,
+            y0: grid.y0,
+            dx: grid.dx,
+            t: grid.t,
+            info: grid.info,
+            fields: vec![
+                grid.rho.clone(),
+                grid.u.clone(),
+                grid.v.clone(),
+                grid.p.clone(),
+                grid.e.clone(),
+                grid.alpha.clone(),
+            ],
+        },
+    )
+}
+
+/// The cache protocol shared by 1D and 2D: read the file for `key` if it holds a solution of
+/// this dimension, else compute, store (a failure to store is a warning) and return it.
+fn cached_or_computed<G>(
+    dir: &Path,
+    dim: u8,
+    key: String,
+    load: impl FnOnce(Stored) -> G,
+    compute: impl FnOnce() -> anyhow::Result<G>,
+    to_stored: impl FnOnce(&G) -> Stored,
+) -> anyhow::Result<Cached<G>> {
+    let path = file_for(dir, dim, &key);
     if let Ok(bytes) = std::fs::read(&path)
         && let Some(s) = decode(&bytes, &key, 6)
-        && s.dim == 2
+        && s.dim == dim
     {
-        let mut f = s.fields.into_iter();
-        let mut next = || f.next().unwrap_or_default();
-        let grid = Grid2D {
-            nx: s.nx as usize,
-            ny: s.ny as usize,
-            x0: s.x0,
-            y0: s.y0,
-            dx: s.dx,
-            rho: next(),
-            u: next(),
-            v: next(),
-            p: next(),
-            e: next(),
-            alpha: next(),
-            t: s.t,
-            quarter: s.quarter,
-            info: s.info,
-        };
         return Ok(Cached {
-            grid,
+            grid: load(s),
             hit: true,
             path,
             key,
             warning: None,
         });
     }
-    let grid = super::solve_2d(case, cells_per_unit, quarter, progress)?;
-    let stored = Stored {
-        dim: 2,
-        quarter: grid.quarter,
-        nx: grid.nx as u64,
-        ny: grid.ny as u64,
-        x0: grid.x0,
-        y0: grid.y0,
-        dx: grid.dx,
-        t: grid.t,
-        info: grid.info,
-        fields: vec![
-            grid.rho.clone(),
-            grid.u.clone(),
-            grid.v.clone(),
-            grid.p.clone(),
-            grid.e.clone(),
-            grid.alpha.clone(),
-        ],
-    };
-    let warning = store(&path, &key, &stored);
+    let grid = compute()?;
+    let warning = store(&path, &key, &to_stored(&grid));
     Ok(Cached {
         grid,
         hit: false,
@@ -337,58 +357,44 @@ pub fn cached_1d_with(
     progress: &mut dyn FnMut(f64),
 ) -> anyhow::Result<Cached<Grid1D>> {
     let key = key(case, cells_per_unit, false);
-    let path = file_for(dir, 1, &key);
-    if let Ok(bytes) = std::fs::read(&path)
-        && let Some(s) = decode(&bytes, &key, 6)
-        && s.dim == 1
-    {
-        let mut f = s.fields.into_iter();
-        let mut next = || f.next().unwrap_or_default();
-        let grid = Grid1D {
-            x: next(),
-            dx: s.dx,
-            rho: next(),
-            u: next(),
-            p: next(),
-            e: next(),
-            alpha: next(),
-            t: s.t,
-            info: s.info,
-        };
-        return Ok(Cached {
-            grid,
-            hit: true,
-            path,
-            key,
-            warning: None,
-        });
-    }
-    let grid = super::solve_1d(case, cells_per_unit, progress)?;
-    let stored = Stored {
-        dim: 1,
-        quarter: false,
-        nx: grid.x.len() as u64,
-        ny: 1,
-        x0: grid.x.first().map_or(0.0, |x| x - 0.5 * grid.dx),
-        y0: 0.0,
-        dx: grid.dx,
-        t: grid.t,
-        info: grid.info,
-        fields: vec![
-            grid.x.clone(),
-            grid.rho.clone(),
-            grid.u.clone(),
-            grid.p.clone(),
-            grid.e.clone(),
-            grid.alpha.clone(),
-        ],
-    };
-    let warning = store(&path, &key, &stored);
-    Ok(Cached {
-        grid,
-        hit: false,
-        path,
+    cached_or_computed(
+        dir,
+        1,
         key,
-        warning,
-    })
+        |s| {
+            let mut f = s.fields.into_iter();
+            let mut next = || f.next().unwrap_or_default();
+            Grid1D {
+                x: next(),
+                dx: s.dx,
+                rho: next(),
+                u: next(),
+                p: next(),
+                e: next(),
+                alpha: next(),
+                t: s.t,
+                info: s.info,
+            }
+        },
+        || super::solve_1d(case, cells_per_unit, progress),
+        |grid| Stored {
+            dim: 1,
+            quarter: false,
+            nx: grid.x.len() as u64,
+            ny: 1,
+            x0: grid.x.first().map_or(0.0, |x| x - 0.5 * grid.dx),
+            y0: 0.0,
+            dx: grid.dx,
+            t: grid.t,
+            info: grid.info,
+            fields: vec![
+                grid.x.clone(),
+                grid.rho.clone(),
+                grid.u.clone(),
+                grid.p.clone(),
+                grid.e.clone(),
+                grid.alpha.clone(),
+            ],
+        },
+    )
 }

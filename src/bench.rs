@@ -913,7 +913,7 @@ fn thread_scaling(
             // The snapshot (its summed-n pass included) is taken in the same pool.
             let (run, snap) = pool
                 .install(|| -> anyhow::Result<(Stepped, Snapshot)> {
-                    let mut run = timed_steps(case, 1, steps)?;
+                    let run = timed_steps(case, 1, steps)?;
                     let snap = run.sim.snapshot();
                     Ok((run, snap))
                 })

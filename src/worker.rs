@@ -441,25 +441,26 @@ impl Worker {
     }
 
     fn report(&mut self) {
-        if self.last_view.elapsed() >= VIEW_EVERY {
-            let snap = self.run.sim.snapshot_light();
+        let view_due = self.last_view.elapsed() >= VIEW_EVERY;
+        let status_due = self.last_status.elapsed() >= STATUS_EVERY;
+        // One snapshot serves both the view and the status's L1 errors.
+        let snap =
+            (view_due || (status_due && self.run.exact.is_some())).then(|| self.run.sim.snapshot());
+        if view_due && let Some(snap) = &snap {
             self.send(Report::View(frames::view(
-                &snap,
+                snap,
                 self.run.exact.as_ref(),
                 self.run.case.dx(),
             )));
             self.last_view = Instant::now();
         }
-        if self.last_status.elapsed() < STATUS_EVERY {
+        if !status_due {
             return;
         }
         self.last_status = Instant::now();
-        let sim = &mut self.run.sim;
-        let (l1, exact_valid) = if self.run.exact.is_some() {
-            let snap = sim.snapshot_light();
-            self.l1(&snap)
-        } else {
-            (None, true)
+        let (l1, exact_valid) = match &snap {
+            Some(snap) if self.run.exact.is_some() => self.l1(snap),
+            _ => (None, true),
         };
         let sim = &self.run.sim;
         let status = Status {

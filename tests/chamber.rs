@@ -1,6 +1,7 @@
 //! The 2D shock chamber: finite fields, the square's symmetries kept to round-off, and the
 //! region masses on the lattice.
 
+mod common;
 use std::collections::HashMap;
 use std::path::Path;
 
@@ -70,8 +71,7 @@ fn chamber_stays_finite_and_symmetric() {
     let csv = std::fs::read_to_string(dir.join("profiles.csv")).unwrap();
     assert!(csv.starts_with("x,y,rho,n,n_sum,u,v,p,e,phase,boundary\n"));
     assert_eq!(csv.lines().count(), s.len() + 1);
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let summary = common::summary(&dir);
     assert_eq!(summary["dim"], 2);
     // Region faces fall between particles, so each region's particle mass is exact.
     for r in summary["region_mass"].as_array().unwrap() {

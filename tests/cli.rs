@@ -1,5 +1,6 @@
 //! The binary's headless mode: outputs, exit codes and one-line error messages.
 
+mod common;
 use std::process::Command;
 
 fn sphview() -> Command {
@@ -35,8 +36,7 @@ fn headless_run_writes_profiles_and_summary() {
     let rows: Vec<&str> = csv.lines().skip(1).collect();
     assert!(rows.len() > 400);
     assert!(rows.iter().all(|r| r.split(',').count() == 13));
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let summary = common::summary(&dir);
     for key in [
         "case",
         "dim",

@@ -3,37 +3,26 @@
 //! log of the run.
 
 use std::path::Path;
-use std::process::Command;
 
 use sphview::recording::inspect;
 
-fn tmp(name: &str) -> std::path::PathBuf {
-    std::env::temp_dir().join(format!("sphview-rec-{}-{name}", std::process::id()))
-}
+mod common;
+use common::{headless, tmp};
 
 #[test]
 fn headless_1d_recording_decodes() {
     let dir = tmp("1d");
     let rrd = dir.join("aa.rrd");
-    let out = Command::new(env!("CARGO_BIN_EXE_sphview"))
-        .args([
-            "--headless",
-            "--quiet",
-            "--case",
-            "cases/air-air.toml",
-            "--set",
+    let out = headless(
+        "cases/air-air.toml",
+        &[
             "time.t_end=0.02",
-            "--set",
             "output.frame_every_ms=0",
-            "--set",
             "output.frame_every_steps=20",
-            "--out",
-        ])
-        .arg(&dir)
-        .arg("--save")
-        .arg(&rrd)
-        .output()
-        .unwrap();
+        ],
+        &dir,
+        Some(&rrd),
+    );
     assert!(
         out.status.success(),
         "{}",
@@ -74,25 +63,16 @@ fn headless_1d_recording_decodes() {
 fn headless_2d_recording_decodes() {
     let dir = tmp("2d");
     let rrd = dir.join("ch.rrd");
-    let out = Command::new(env!("CARGO_BIN_EXE_sphview"))
-        .args([
-            "--headless",
-            "--quiet",
-            "--case",
-            "cases/chamber-air-air.toml",
-            "--set",
+    let out = headless(
+        "cases/chamber-air-air.toml",
+        &[
             "resolution.per_unit_length=10",
-            "--set",
             "time.t_end=0.05",
-            "--set",
             "output.frame_every_ms=0",
-            "--out",
-        ])
-        .arg(&dir)
-        .arg("--save")
-        .arg(&rrd)
-        .output()
-        .unwrap();
+        ],
+        &dir,
+        Some(&rrd),
+    );
     assert!(
         out.status.success(),
         "{}",

@@ -8,9 +8,8 @@ use std::time::{Duration, Instant};
 use sphview::case::Case;
 use sphview::recording::{RecorderOptions, Sink, inspect};
 
-fn tmp(name: &str) -> std::path::PathBuf {
-    std::env::temp_dir().join(format!("sphview-robust-{}-{name}", std::process::id()))
-}
+mod common;
+use common::{headless, summary, tmp};
 
 #[test]
 fn sigint_midway_keeps_outputs_and_a_complete_recording() {
@@ -57,8 +56,7 @@ fn sigint_midway_keeps_outputs_and_a_complete_recording() {
         std::thread::sleep(Duration::from_millis(50));
     };
     assert_eq!(status.code(), Some(130));
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let summary = summary(&dir);
     assert_eq!(summary["status"], "interrupted");
     let t = summary["t"].as_f64().unwrap();
     assert!(t > 0.0 && t < 0.5, "t = {t}");
@@ -81,19 +79,7 @@ fn sigint_midway_keeps_outputs_and_a_complete_recording() {
 fn blow_up_names_the_particle_and_keeps_the_recording() {
     let dir = tmp("blowup");
     let rrd = dir.join("wa.rrd");
-    let out = Command::new(env!("CARGO_BIN_EXE_sphview"))
-        .args([
-            "--headless",
-            "--quiet",
-            "--case",
-            "cases/hard/water-air.toml",
-            "--out",
-        ])
-        .arg(&dir)
-        .arg("--save")
-        .arg(&rrd)
-        .output()
-        .unwrap();
+    let out = headless("cases/hard/water-air.toml", &[], &dir, Some(&rrd));
     assert_eq!(out.status.code(), Some(3));
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
@@ -102,8 +88,7 @@ fn blow_up_names_the_particle_and_keeps_the_recording() {
             && stdout.contains("(air)"),
         "{stdout}"
     );
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let summary = summary(&dir);
     assert_eq!(summary["status"], "blow-up");
     assert!(summary["blow_up"]["step"].as_u64().unwrap() > 0);
     assert!(dir.join("profiles.csv").exists());

@@ -107,7 +107,7 @@ pub struct Snapshot {
     pub rho: Vec<f64>,
     /// Evolved number density.
     pub n: Vec<f64>,
-    /// Summed number density `sum_j W(r_ij, h_i)` (a diagnostic; empty in a light snapshot).
+    /// Summed number density `sum_j W(r_ij, h_i)` (a diagnostic).
     pub n_sum: Vec<f64>,
     pub p: Vec<f64>,
     pub e: Vec<f64>,
@@ -159,12 +159,8 @@ impl AnySimulation {
     pub fn params(&self) -> SchemeParams {
         each!(self, s => s.params())
     }
-    pub fn snapshot(&mut self) -> Snapshot {
+    pub fn snapshot(&self) -> Snapshot {
         each!(self, s => s.snapshot())
-    }
-    /// A snapshot without the summed `n` (no neighbour pass).
-    pub fn snapshot_light(&mut self) -> Snapshot {
-        each!(self, s => s.snapshot_with(false))
     }
     pub fn totals(&self) -> Totals {
         each!(self, s => s.totals())

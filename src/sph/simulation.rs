@@ -793,15 +793,10 @@ impl<V: Vector> Simulation<V> {
         t
     }
 
-    /// Every field, in lattice order, at the current time.
-    pub fn snapshot(&mut self) -> Snapshot {
-        self.snapshot_with(true)
-    }
-
-    /// A snapshot; without `n_sum` its `n_sum` is empty. The summed `n` is the one of the
+    /// Every field, in lattice order, at the current time. The summed `n` is the one of the
     /// last rate evaluation (at the step's predicted state, an O(dt^2) difference from the
     /// final state), so a snapshot costs no neighbour pass.
-    pub fn snapshot_with(&mut self, n_sum: bool) -> Snapshot {
+    pub fn snapshot(&self) -> Snapshot {
         let eta = self.setup.eta;
         let np = self.x.len();
         let mut s = Snapshot {
@@ -815,7 +810,7 @@ impl<V: Vector> Simulation<V> {
             v: vec![0.0; if V::DIM > 1 { np } else { 0 }],
             rho: vec![0.0; np],
             n: vec![0.0; np],
-            n_sum: vec![0.0; if n_sum { np } else { 0 }],
+            n_sum: vec![0.0; np],
             p: vec![0.0; np],
             e: vec![0.0; np],
             c: vec![0.0; np],
@@ -838,9 +833,7 @@ impl<V: Vector> Simulation<V> {
             }
             s.rho[k] = rho;
             s.n[k] = self.n[i];
-            if n_sum {
-                s.n_sum[k] = self.n_sum[i];
-            }
+            s.n_sum[k] = self.n_sum[i];
             s.p[k] = p;
             s.e[k] = self.e[i];
             s.c[k] = eos.c2(rho, p).max(0.0).sqrt();

@@ -152,6 +152,74 @@ pub struct Simulation<V: Vector> {
     initial: Totals,
 }
 
+/// What the neighbour walk of one particle reads (`summed_n`, `fused_pass`).
+struct Walk<'a, V> {
+    kernel: Gaussian,
+    grid: &'a CellGrid,
+    x: &'a [V],
+    at: &'a [AtH],
+    roles: &'a [u8],
+    avx2: bool,
+}
+
+impl<'a, V: Vector> Walk<'a, V> {
+    fn check(self) -> Self {
+        let np = self.x.len();
+        debug_assert!(self.at.len() == np, "the kernel constants of `h` must be current");
+        debug_assert!(
+            self.grid.is_sorted() && self.grid.len() == np,
+            "sort_by_cell must run first"
+        );
+        self
+    }
+
+    /// Particle `i`'s pairs with its later candidates: the sums of both sides into
+    /// `nacc[.. - base]` (its own added once, at the end), the pairs the pair pass needs into
+    /// `(js, wis, wjs)` while they fit. Returns how many it has (0 for `HALO` and `IDLE`
+    /// particles, which list none, and for `IDLE` ones, which take no sums).
+    #[inline(always)]
+    fn particle(
+        &self,
+        i: usize,
+        (nacc, base): (&mut [[f64; 2]], usize),
+        (js, wis, wjs): (&mut [u32], &mut [f64], &mut [f64]),
+    ) -> usize {
+        let (kernel, x, at, roles) = (self.kernel, self.x, self.at, self.roles);
+        if roles[i] > role::HALO {
+            return 0;
+        }
+        let run = simd::Run {
+            kernel,
+            xi: x[i],
+            ati: at[i],
+            role_i: roles[i],
+            x,
+            at,
+            roles,
+        };
+        let mut out = simd::Out {
+            sum: {
+                let (w0, dw0) = kernel.w_h_dwdh_at(&at[i], 0.0);
+                [w0, dw0]
+            },
+            nacc: &mut *nacc,
+            base,
+            js,
+            wis,
+            wjs,
+            count: 0,
+        };
+        let avx2 = self.avx2;
+        self.grid
+            .for_each_later_run(i, |s, e| simd::run(&run, s, e, &mut out, avx2));
+        let (sum, count) = (out.sum, out.count);
+        let o = &mut nacc[i - base];
+        o[0] += sum[0];
+        o[1] += sum[1];
+        count
+    }
+}
+
 impl<V: Vector> Simulation<V> {
     /// Lays out the particles of a case and evaluates the rates at `t = 0`.
     pub fn new(case: &Case) -> Result<Simulation<V>, CaseError> {
@@ -457,15 +525,6 @@ impl<V: Vector> Simulation<V> {
     fn summed_n(&mut self, want_omega: bool) {
         let np = self.x.len();
         let par = np >= PARALLEL_MIN_PARTICLES;
-        let kernel = self.kernel;
-        debug_assert!(
-            self.at.len() == np,
-            "the kernel constants of `h` must be current"
-        );
-        debug_assert!(
-            self.grid.is_sorted() && self.grid.len() == np,
-            "sort_by_cell must run first"
-        );
         self.grid.bands(BAND_MIN_PARTICLES, &mut self.bounds);
         loop {
             let lists = &mut self.lists;
@@ -477,9 +536,16 @@ impl<V: Vector> Simulation<V> {
             self.nacc.resize(np, [0.0; 2]);
             let zero = |_: usize, a: &mut [[f64; 2]]| a.fill([0.0; 2]);
             bands::chunks(&mut self.nacc[..], 0, np, PARALLEL_CHUNK, par, &zero);
-            let (grid, x, at, roles, bounds) =
-                (&self.grid, &self.x, &self.at, &self.role, &self.bounds);
-            let avx2 = self.avx2;
+            let walk = Walk {
+                kernel: self.kernel,
+                grid: &self.grid,
+                x: &self.x,
+                at: &self.at,
+                roles: &self.role,
+                avx2: self.avx2,
+            }
+            .check();
+            let bounds = &self.bounds;
             let task = |b: usize,
                         base: usize,
                         (acc, (js, (wis, (wjs, counts)))): (
@@ -488,38 +554,13 @@ impl<V: Vector> Simulation<V> {
             )| {
                 for i in bounds[b]..bounds[b + 1] {
                     let li = i - base;
-                    if roles[i] > role::HALO {
-                        counts[li] = 0;
-                        continue;
-                    }
-                    let run = simd::Run {
-                        kernel,
-                        xi: x[i],
-                        ati: at[i],
-                        role_i: roles[i],
-                        x,
-                        at,
-                        roles,
-                    };
                     let slab = li * cap..(li + 1) * cap;
-                    let mut out = simd::Out {
-                        sum: {
-                            let (w0, dw0) = kernel.w_h_dwdh_at(&at[i], 0.0);
-                            [w0, dw0]
-                        },
-                        nacc: &mut *acc,
-                        base,
-                        js: &mut js.data[slab.clone()],
-                        wis: &mut wis.data[slab.clone()],
-                        wjs: &mut wjs.data[slab],
-                        count: 0,
-                    };
-                    grid.for_each_later_run(i, |s, e| simd::run(&run, s, e, &mut out, avx2));
-                    let (sum, c) = (out.sum, out.count);
-                    let o = &mut acc[li];
-                    o[0] += sum[0];
-                    o[1] += sum[1];
-                    counts[li] = c as u32;
+                    let out = (
+                        &mut js.data[slab.clone()],
+                        &mut wis.data[slab.clone()],
+                        &mut wjs.data[slab],
+                    );
+                    counts[li] = walk.particle(i, (&mut *acc, base), out) as u32;
                 }
             };
             for parity in 0..2 {
@@ -554,6 +595,74 @@ impl<V: Vector> Simulation<V> {
             // A slab overflowed (particles crowded together): grow and do the pass again.
             lists.cap = most + most / 4 + 4;
         }
+        self.store_sums(want_omega);
+    }
+
+    /// The neighbour pass and the pair pass in one sweep, for the scheme without grad-h (whose
+    /// pair terms need nothing of the summed `n`). Each particle's pairs go to a list on the
+    /// stack and through the pair kernel at once, so no list reaches memory; every sum gets the
+    /// same terms in the same order as `summed_n` then `pair_pass`, so the bits are the same.
+    /// Returns false, with the sums to be redone by those two, if a particle has more than
+    /// `FUSED_MAX` pairs.
+    fn fused_pass(&mut self) -> bool {
+        const FUSED_MAX: usize = 192;
+        let np = self.x.len();
+        let par = self.par();
+        self.grid.bands(BAND_MIN_PARTICLES, &mut self.bounds);
+        self.nacc.resize(np, [0.0; 2]);
+        let zero = |_: usize, a: &mut [[f64; 2]]| a.fill([0.0; 2]);
+        bands::chunks(&mut self.nacc[..], 0, np, PARALLEL_CHUNK, par, &zero);
+        let mut acc = std::mem::take(&mut self.acc);
+        self.init_acc(&mut acc);
+        let overflow = std::sync::atomic::AtomicBool::new(false);
+        {
+            let walk = Walk {
+                kernel: self.kernel,
+                grid: &self.grid,
+                x: &self.x,
+                at: &self.at,
+                roles: &self.role,
+                avx2: self.avx2,
+            }
+            .check();
+            let (packed, bounds) = (&self.packed, &self.bounds);
+            let kernel = PairKernel::new(&self.params, self.setup.mass_flux_between_phases);
+            let task = |b: usize, base: usize, (nacc, acc): (&mut [[f64; 2]], &mut [Acc<V>])| {
+                let mut js = [0u32; FUSED_MAX];
+                let mut wis = [0.0f64; FUSED_MAX];
+                let mut wjs = [0.0f64; FUSED_MAX];
+                for i in bounds[b]..bounds[b + 1] {
+                    let count =
+                        walk.particle(i, (&mut *nacc, base), (&mut js, &mut wis, &mut wjs));
+                    if count > FUSED_MAX {
+                        overflow.store(true, std::sync::atomic::Ordering::Relaxed);
+                        continue;
+                    }
+                    let list = List {
+                        j: &js[..count],
+                        w_i: &wis[..count],
+                        w_j: &wjs[..count],
+                    };
+                    let sum = kernel.run(packed, i, list, (&mut *acc, base), walk.avx2);
+                    acc[i - base].add(&sum);
+                }
+            };
+            for parity in 0..2 {
+                let window = (&mut self.nacc[..], &mut acc[..]);
+                bands::phase(window, bounds, parity, par, &task);
+            }
+        }
+        self.acc = acc;
+        if overflow.into_inner() {
+            return false;
+        }
+        self.store_sums(false);
+        true
+    }
+
+    /// `n_sum` (and `omega`, when asked) from the neighbour sums of the particles in the pass.
+    fn store_sums(&mut self, want_omega: bool) {
+        let np = self.x.len();
         let (n, roles, nacc) = (&self.n, &self.role, &self.nacc);
         let store = |s: usize, (n_sum, omega): (&mut [f64], &mut [f64])| {
             for k in 0..n_sum.len() {
@@ -566,6 +675,7 @@ impl<V: Vector> Simulation<V> {
                 }
             }
         };
+        let par = self.par();
         let window = (&mut self.n_sum[..], &mut self.omega[..]);
         bands::chunks(window, 0, np, PARALLEL_CHUNK, par, &store);
     }
@@ -668,11 +778,14 @@ impl<V: Vector> Simulation<V> {
         self.sort_by_cell();
         self.assign_roles();
         self.pack()?;
-        self.summed_n(self.setup.grad_h);
+        let grad_h = self.setup.grad_h;
+        if grad_h {
+            self.summed_n(true);
+        }
         let par = self.par();
         let bad_omega = |o: &f64| !(o.is_finite() && *o > 0.0);
         // Without grad-h every Omega is 1.
-        let any_bad = self.setup.grad_h
+        let any_bad = grad_h
             && if par {
                 self.omega.par_iter().any(bad_omega)
             } else {
@@ -690,7 +803,12 @@ impl<V: Vector> Simulation<V> {
         };
         let np = self.packed.len();
         bands::chunks(&mut self.packed[..], 0, np, PARALLEL_CHUNK, par, &p_terms);
-        self.pair_pass();
+        if grad_h || !self.fused_pass() {
+            if !grad_h {
+                self.summed_n(false);
+            }
+            self.pair_pass();
+        }
         let mut a = std::mem::take(&mut self.a);
         let mut ndot = std::mem::take(&mut self.ndot);
         let mut edot = std::mem::take(&mut self.edot);
@@ -748,6 +866,8 @@ impl<V: Vector> Simulation<V> {
     /// The pair loop: every term of the scheme, once for each listed pair, added to both
     /// particles (see `bands` for the deterministic parallel scatter).
     fn pair_pass(&mut self) {
+        let mut acc = std::mem::take(&mut self.acc);
+        self.init_acc(&mut acc);
         let (lists, packed, bounds) = (&self.lists, &self.packed, &self.bounds);
         let cap = lists.cap;
         let kernel = PairKernel::new(&self.params, self.setup.mass_flux_between_phases);
@@ -765,8 +885,16 @@ impl<V: Vector> Simulation<V> {
                 acc[i - base].add(&sum);
             }
         };
-        let mut acc = std::mem::take(&mut self.acc);
-        acc.resize(self.packed.len(), Acc::default());
+        for parity in 0..2 {
+            bands::phase(&mut acc[..], bounds, parity, self.par(), &task);
+        }
+        self.acc = acc;
+    }
+
+    /// The pair sums before the pair terms: zero, with the signal speed's floor `2 c_i`.
+    fn init_acc(&self, acc: &mut Vec<Acc<V>>) {
+        let packed = &self.packed;
+        acc.resize(packed.len(), Acc::default());
         let init = |s: usize, acc: &mut [Acc<V>]| {
             for (a, p) in acc.iter_mut().zip(&packed[s..]) {
                 *a = Acc {
@@ -775,12 +903,8 @@ impl<V: Vector> Simulation<V> {
                 };
             }
         };
-        let np = self.packed.len();
+        let np = packed.len();
         bands::chunks(&mut acc[..], 0, np, PARALLEL_CHUNK, self.par(), &init);
-        for parity in 0..2 {
-            bands::phase(&mut acc[..], bounds, parity, self.par(), &task);
-        }
-        self.acc = acc;
     }
 
     /// `(a_i, ndot_i, edot_i)` from the pair sums of particle `i`.

@@ -158,7 +158,8 @@ impl PairKernel {
     }
 
     /// The listed pairs of particle `i`: the partners' shares into `acc[j - base]`, `i`'s
-    /// share returned. Four pairs at a time with AVX2 in 2D when `avx2`.
+    /// share returned; `packed` starts at particle `base` too. Four pairs at a time with AVX2
+    /// in 2D when `avx2`.
     #[inline(always)]
     pub fn run<V: Vector>(
         &self,
@@ -174,7 +175,7 @@ impl PairKernel {
             w_j: wjs,
         } = list;
         let mut sum = Acc::<V>::default();
-        let pi = packed[i];
+        let pi = packed[i - base];
         let mut k = 0;
         #[cfg(target_arch = "x86_64")]
         if avx2
@@ -182,8 +183,8 @@ impl PairKernel {
             && let (Some(p2), Some(a2)) = (as_2d(packed), as_2d_mut(acc))
         {
             let mut sum2 = Acc::<DVec2>::default();
-            // SAFETY: AVX2 was detected at run time; every `j` listed indexes `packed`, and
-            // `j - base` indexes `acc` (the band window), checked per pair below.
+            // SAFETY: AVX2 was detected at run time; every `j - base` listed indexes `packed`
+            // and `acc` (the band window), checked below.
             k = unsafe { x86::run4(self, p2, i, list, (a2, base), &mut sum2) };
             sum = from_2d(sum2);
         }
@@ -192,7 +193,7 @@ impl PairKernel {
             let j = js[k] as usize;
             self.one(
                 &pi,
-                &packed[j],
+                &packed[j - base],
                 wis[k],
                 wjs[k],
                 &mut sum,
@@ -290,7 +291,7 @@ mod x86 {
         sum: &mut Acc<DVec2>,
     ) -> usize {
         let pr = &kern.p;
-        let pi = packed[i];
+        let pi = packed[i - base];
         let stride = (size_of::<Packed<DVec2>>() / 8) as i32;
         let fields = packed.as_ptr() as *const f64;
         let off = |o: usize| o / 8;
@@ -308,8 +309,8 @@ mod x86 {
             off(offset_of!(Packed<DVec2>, p_term)),
         );
         let mut k = 0;
-        // SAFETY: every gather reads a field of `packed[j]` for a `j` checked against
-        // `packed.len()` below; the loads read `wis`/`wjs[k..k + 4]` with `k + 4 <= len`.
+        // SAFETY: every gather reads a field of `packed[j - base]` for a `j` checked against
+        // `base + packed.len()` below; the loads read `wis`/`wjs[k..k + 4]` with `k + 4 <= len`.
         unsafe {
             let set = _mm256_set1_pd;
             let (half, neg2, three, zero) = (set(0.5), set(-2.0), set(3.0), _mm256_setzero_pd());
@@ -331,11 +332,14 @@ mod x86 {
             assert!(
                 js[..groups]
                     .iter()
-                    .all(|&j| (j as usize) < packed.len() && j as usize >= base)
+                    .all(|&j| j as usize >= base
+                        && j as usize - base < packed.len()
+                        && j as usize - base < acc.len())
             );
             let index = |k: usize| {
                 let jv = _mm_loadu_si128(js.as_ptr().add(k) as *const __m128i);
-                _mm256_mul_epu32(_mm256_cvtepu32_epi64(jv), _mm256_set1_epi64x(stride as i64))
+                let local = _mm256_sub_epi64(_mm256_cvtepu32_epi64(jv), _mm256_set1_epi64x(base as i64));
+                _mm256_mul_epu32(local, _mm256_set1_epi64x(stride as i64))
             };
             // Separations, r and 1/r of up to CHUNK pairs ahead: the square roots and
             // divisions of independent pairs overlap instead of stalling each group.
@@ -411,7 +415,7 @@ mod x86 {
                         if !kern.flux_across {
                             let same: [f64; 4] = std::array::from_fn(|l| {
                                 let j = js[k + l] as usize;
-                                if packed[j].phase == pi.phase {
+                                if packed[j - base].phase == pi.phase {
                                     f64::from_bits(u64::MAX)
                                 } else {
                                     0.0

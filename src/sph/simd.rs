@@ -87,29 +87,71 @@ fn one<V: Vector>(run: &Run<V>, j: usize, out: &mut Out) {
     out.pair(j, [w_i, dw_i, w_j, dw_j], listed);
 }
 
-/// The candidates `s..e`: four at a time with AVX2 (2D, `avx2` set, and a particle whose
-/// partners all count), the rest one at a time.
-#[inline(always)]
-pub fn run<V: Vector>(run: &Run<V>, s: usize, e: usize, out: &mut Out, avx2: bool) {
-    let mut j = s;
-    #[cfg(target_arch = "x86_64")]
-    if avx2
-        && e - s >= 4
-        && run.role_i <= role::NEAR
-        && let (Some(x), Some(xi)) = (
-            V::as_dvec2(run.x),
-            V::as_dvec2(std::slice::from_ref(&run.xi)),
-        )
-    {
-        // SAFETY: AVX2 was detected at run time (`available`), and `x`, `at` hold `e`
-        // entries (checked).
-        assert!(e <= x.len() && e <= run.at.len() && e <= run.roles.len());
-        j = unsafe { x86::run4(run, xi[0], x, s, e, out) };
+/// Room for candidates found inside the cutoff before their kernel values are taken.
+const HITS: usize = 64;
+
+/// A particle's walk over its runs of candidates. With AVX2 in 2D (a particle whose partners
+/// all count) it goes in two stages: each run's candidates are tested four at a time and those
+/// inside the cutoff packed, in candidate order and without a branch per candidate, into a
+/// buffer; the kernel values of the buffer are then taken four at a time. So every vector
+/// holds hits, and no run's remainder falls to the scalar loop. Otherwise candidates go one at
+/// a time through the scalar reference. Both orders of summation are candidate order.
+pub struct Finder<'r, 'a, V> {
+    run: &'r Run<'a, V>,
+    vector: bool,
+    len: usize,
+    j: [u32; HITS + 4],
+    r2: [f64; HITS + 4],
+}
+
+impl<'r, 'a, V: Vector> Finder<'r, 'a, V> {
+    #[inline(always)]
+    pub fn new(run: &'r Run<'a, V>, avx2: bool) -> Self {
+        let vector = cfg!(target_arch = "x86_64")
+            && avx2
+            && run.role_i <= role::NEAR
+            && V::as_dvec2(run.x).is_some()
+            && run.at.len() == run.x.len()
+            && run.roles.len() == run.x.len();
+        Finder {
+            run,
+            vector,
+            len: 0,
+            j: [0; HITS + 4],
+            r2: [0.0; HITS + 4],
+        }
     }
-    let _ = avx2;
-    while j < e {
-        one(run, j, out);
-        j += 1;
+
+    /// The candidates `s..e`.
+    #[inline(always)]
+    pub fn run(&mut self, s: usize, e: usize, out: &mut Out) {
+        #[cfg(target_arch = "x86_64")]
+        if self.vector
+            && let (Some(x), Some(xi)) = (
+                V::as_dvec2(self.run.x),
+                V::as_dvec2(std::slice::from_ref(&self.run.xi)),
+            )
+        {
+            // SAFETY: AVX2 was detected at run time (`available`, via `avx2`); `s..e` index
+            // `x`, `at` and `roles` (checked: equal lengths, in `new`).
+            assert!(e <= x.len());
+            unsafe { x86::find4(self, xi[0], x, s, e, out) };
+            return;
+        }
+        for j in s..e {
+            one(self.run, j, out);
+        }
+    }
+
+    /// Takes the kernel values of the hits still buffered; call once the runs are done.
+    #[inline(always)]
+    pub fn finish(&mut self, out: &mut Out) {
+        #[cfg(target_arch = "x86_64")]
+        if self.vector && self.len > 0 {
+            // SAFETY: as in `run`; every buffered `j` indexes `at` (it came from a run).
+            unsafe { x86::flush4(self, out) };
+        }
+        let _ = out;
     }
 }
 
@@ -164,22 +206,116 @@ mod x86 {
         }
     }
 
-    /// Candidates `s..` four at a time while four remain; returns the first one left.
+    /// For `m` a 4-bit mask, the lanes set in it, in order (then zeros): the indices that
+    /// pack those lanes to the front.
+    const fn packing() -> ([[i32; 4]; 16], [[i32; 8]; 16]) {
+        let mut idx = [[0i32; 4]; 16];
+        let mut perm = [[0i32; 8]; 16];
+        let mut m = 0;
+        while m < 16 {
+            let (mut n, mut l) = (0, 0);
+            while l < 4 {
+                if m & (1 << l) != 0 {
+                    idx[m][n] = l as i32;
+                    perm[m][2 * n] = 2 * l as i32;
+                    perm[m][2 * n + 1] = 2 * l as i32 + 1;
+                    n += 1;
+                }
+                l += 1;
+            }
+            m += 1;
+        }
+        (idx, perm)
+    }
+    const PACKING: ([[i32; 4]; 16], [[i32; 8]; 16]) = packing();
+
+    /// Stage one: the candidates `s..e` of `f.run` whose `r^2` lies inside either cutoff,
+    /// packed in order into `f`'s buffer (flushed through stage two when it fills).
     #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn run4<V>(
-        run: &Run<V>,
+    pub(super) unsafe fn find4<V: Vector>(
+        f: &mut Finder<V>,
         xi: DVec2,
         x: &[DVec2],
         s: usize,
         e: usize,
         out: &mut Out,
-    ) -> usize {
-        // SAFETY: the caller checked `e <= x.len()` and `e <= at.len()`: every load below
-        // reads entries `j..j + 4` with `j + 4 <= e`.
+    ) {
+        // SAFETY: the caller checked `e <= x.len() == at.len()`: the loads below read entries
+        // `j..j + 4` with `j + 4 <= e`; the buffer stores write `len..len + 4` with
+        // `len <= HITS` (flushed before).
         unsafe {
-            let fluid_only = run.role_i != role::FLUID;
-            let xi_ = _mm256_set1_pd(xi.x);
-            let yi = _mm256_set1_pd(xi.y);
+            let (xi_, yi) = (_mm256_set1_pd(xi.x), _mm256_set1_pd(xi.y));
+            let cut_i = _mm256_set1_pd(f.run.ati.r2_cut);
+            let at = f.run.at.as_ptr() as *const f64;
+            let lanes4 = _mm256_setr_epi64x(0, 4, 8, 12);
+            let mut j = s;
+            while j + 4 <= e {
+                let p = x.as_ptr().add(j) as *const f64;
+                let a = _mm256_loadu_pd(p);
+                let b = _mm256_loadu_pd(p.add(4));
+                let xs = _mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_unpacklo_pd(a, b));
+                let ys = _mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_unpackhi_pd(a, b));
+                let dx = _mm256_sub_pd(xi_, xs);
+                let dy = _mm256_sub_pd(yi, ys);
+                let r2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+                // r2_cut is the fourth field of each `AtH`.
+                let cut_j = _mm256_i64gather_pd::<8>(
+                    at.add(4 * j + 3),
+                    lanes4,
+                );
+                let hit = _mm256_or_pd(
+                    _mm256_cmp_pd::<_CMP_LT_OQ>(r2, cut_i),
+                    _mm256_cmp_pd::<_CMP_LT_OQ>(r2, cut_j),
+                );
+                let m = _mm256_movemask_pd(hit) as usize;
+                if f.len > HITS {
+                    flush4(f, out);
+                }
+                let (idx, perm) = (&PACKING.0[m], &PACKING.1[m]);
+                let js = _mm_add_epi32(
+                    _mm_set1_epi32(j as i32),
+                    _mm_loadu_si128(idx.as_ptr() as *const __m128i),
+                );
+                _mm_storeu_si128(f.j.as_mut_ptr().add(f.len) as *mut __m128i, js);
+                let packed = _mm256_permutevar8x32_ps(
+                    _mm256_castpd_ps(r2),
+                    _mm256_loadu_si256(perm.as_ptr() as *const __m256i),
+                );
+                _mm256_storeu_pd(f.r2.as_mut_ptr().add(f.len), _mm256_castps_pd(packed));
+                f.len += m.count_ones() as usize;
+                j += 4;
+            }
+            while j < e {
+                let r2 = (f.run.xi - f.run.x[j]).norm2();
+                if r2 < f.run.ati.r2_cut || r2 < f.run.at[j].r2_cut {
+                    if f.len > HITS {
+                        flush4(f, out);
+                    }
+                    f.j[f.len] = j as u32;
+                    f.r2[f.len] = r2;
+                    f.len += 1;
+                }
+                j += 1;
+            }
+        }
+    }
+
+    /// Stage two: `W` and `h dW/dh` at both smoothing lengths of the buffered hits, four at a
+    /// time, handed to `out` in order; empties the buffer.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn flush4<V: Vector>(f: &mut Finder<V>, out: &mut Out) {
+        let len = f.len;
+        // Pad the last group with copies of a real hit outside every cutoff.
+        let pad = len.next_multiple_of(4);
+        for k in len..pad {
+            f.j[k] = f.j[0];
+            f.r2[k] = f64::INFINITY;
+        }
+        let run = f.run;
+        let fluid_only = run.role_i != role::FLUID;
+        // SAFETY: every buffered `j` indexes `at` (checked by the caller); the buffer loads
+        // read `k..k + 4` with `k + 4 <= pad <= HITS + 4`.
+        unsafe {
             let ai = &run.ati;
             let (inv_i, sig_i, cut_i) = (
                 _mm256_set1_pd(ai.inv_h2),
@@ -189,38 +325,17 @@ mod x86 {
             let dim = _mm256_set1_pd(run.kernel.dim() as f64);
             let neg = _mm256_set1_pd(-0.0);
             let two = _mm256_set1_pd(2.0);
-            let mut j = s;
-            while j + 4 <= e {
-                // Positions: [x0 y0 x1 y1], [x2 y2 x3 y3] -> x and y in lane order.
-                let p = x.as_ptr().add(j) as *const f64;
-                let a = _mm256_loadu_pd(p);
-                let b = _mm256_loadu_pd(p.add(4));
-                let xs = _mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_unpacklo_pd(a, b));
-                let ys = _mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_unpackhi_pd(a, b));
-                let dx = _mm256_sub_pd(xi_, xs);
-                let dy = _mm256_sub_pd(yi, ys);
-                let r2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
-                // Kernel constants of the four candidates (h, inv_h2, sigma, r2_cut each): a 4x4
-                // transpose.
-                let k = run.at.as_ptr().add(j) as *const f64;
-                let k0 = _mm256_loadu_pd(k);
-                let k1 = _mm256_loadu_pd(k.add(4));
-                let k2 = _mm256_loadu_pd(k.add(8));
-                let k3 = _mm256_loadu_pd(k.add(12));
-                let t0 = _mm256_unpacklo_pd(k0, k1); // h0 h1 | s0 s1
-                let t1 = _mm256_unpackhi_pd(k0, k1); // i0 i1 | c0 c1
-                let t2 = _mm256_unpacklo_pd(k2, k3); // h2 h3 | s2 s3
-                let t3 = _mm256_unpackhi_pd(k2, k3); // i2 i3 | c2 c3
-                let inv_j = _mm256_permute2f128_pd::<0x20>(t1, t3);
-                let sig_j = _mm256_permute2f128_pd::<0x31>(t0, t2);
-                let cut_j = _mm256_permute2f128_pd::<0x31>(t1, t3);
+            let at = run.at.as_ptr() as *const f64;
+            let mut k = 0;
+            while k < len {
+                let js = _mm_loadu_si128(f.j.as_ptr().add(k) as *const __m128i);
+                let r2 = _mm256_loadu_pd(f.r2.as_ptr().add(k));
+                let i4 = _mm_slli_epi32::<2>(js);
+                let inv_j = _mm256_i32gather_pd::<8>(at.add(1), i4);
+                let sig_j = _mm256_i32gather_pd::<8>(at.add(2), i4);
+                let cut_j = _mm256_i32gather_pd::<8>(at.add(3), i4);
                 let in_i = _mm256_cmp_pd::<_CMP_LT_OQ>(r2, cut_i);
                 let in_j = _mm256_cmp_pd::<_CMP_LT_OQ>(r2, cut_j);
-                let hit = _mm256_movemask_pd(_mm256_or_pd(in_i, in_j));
-                if hit == 0 {
-                    j += 4;
-                    continue;
-                }
                 let q2i = _mm256_mul_pd(r2, inv_i);
                 let q2j = _mm256_mul_pd(r2, inv_j);
                 let wi = _mm256_and_pd(
@@ -245,17 +360,15 @@ mod x86 {
                 _mm256_storeu_pd(l[2].as_mut_ptr(), wj);
                 _mm256_storeu_pd(l[3].as_mut_ptr(), dwj);
                 _mm256_storeu_pd(l[4].as_mut_ptr(), r2);
-                for lane in 0..4 {
-                    if hit & (1 << lane) == 0 {
-                        continue;
-                    }
-                    let jj = j + lane;
-                    let listed = l[4][lane] > 0.0 && (!fluid_only || run.roles[jj] == role::FLUID);
+                for lane in 0..(len - k).min(4) {
+                    let jj = f.j[k + lane] as usize;
+                    let listed =
+                        l[4][lane] > 0.0 && (!fluid_only || run.roles[jj] == role::FLUID);
                     out.pair(jj, [l[0][lane], l[1][lane], l[2][lane], l[3][lane]], listed);
                 }
-                j += 4;
+                k += 4;
             }
-            j
         }
+        f.len = 0;
     }
 }

@@ -137,6 +137,9 @@ pub struct Simulation<V: Vector> {
     lists: NeighbourLists,
     /// The AVX2 loops may run (`simd::available`; same results as the scalar ones).
     avx2: bool,
+    /// Without grad-h, the neighbour and pair passes run as one sweep (`fused_pass`; same
+    /// results as the two passes).
+    fused: bool,
     // Clock.
     t: f64,
     step: u64,
@@ -209,9 +212,10 @@ impl<'a, V: Vector> Walk<'a, V> {
             wjs,
             count: 0,
         };
-        let avx2 = self.avx2;
+        let mut finder = simd::Finder::new(&run, self.avx2);
         self.grid
-            .for_each_later_run(i, |s, e| simd::run(&run, s, e, &mut out, avx2));
+            .for_each_later_run(i, |s, e| finder.run(s, e, &mut out));
+        finder.finish(&mut out);
         let (sum, count) = (out.sum, out.count);
         let o = &mut nacc[i - base];
         o[0] += sum[0];
@@ -329,6 +333,7 @@ impl<V: Vector> Simulation<V> {
             perm_boundary: Vec::with_capacity(np),
             grid: CellGrid::default(),
             avx2: simd::available(),
+            fused: true,
             lists: NeighbourLists {
                 // The mean count of a uniform lattice (half of which are later neighbours) and
                 // a margin; grown on demand.
@@ -380,6 +385,12 @@ impl<V: Vector> Simulation<V> {
     /// the same bits.
     pub fn set_simd(&mut self, on: bool) {
         self.avx2 = on && simd::available();
+    }
+
+    /// Lets the neighbour and pair passes run as one sweep where the scheme allows it (the
+    /// default), or as two passes with the lists in between: both give the same bits.
+    pub fn set_fused(&mut self, on: bool) {
+        self.fused = on;
     }
 
     /// Whether the AVX2 pair loops run.
@@ -643,7 +654,7 @@ impl<V: Vector> Simulation<V> {
                         w_i: &wis[..count],
                         w_j: &wjs[..count],
                     };
-                    let sum = kernel.run(packed, i, list, (&mut *acc, base), walk.avx2);
+                    let sum = kernel.run(&packed[base..], i, list, (&mut *acc, base), walk.avx2);
                     acc[i - base].add(&sum);
                 }
             };
@@ -803,7 +814,7 @@ impl<V: Vector> Simulation<V> {
         };
         let np = self.packed.len();
         bands::chunks(&mut self.packed[..], 0, np, PARALLEL_CHUNK, par, &p_terms);
-        if grad_h || !self.fused_pass() {
+        if grad_h || !self.fused || !self.fused_pass() {
             if !grad_h {
                 self.summed_n(false);
             }
@@ -881,7 +892,7 @@ impl<V: Vector> Simulation<V> {
                     w_i: &lists.w_i[slab.clone()],
                     w_j: &lists.w_j[slab],
                 };
-                let sum = kernel.run(packed, i, list, (&mut *acc, base), avx2);
+                let sum = kernel.run(&packed[base..], i, list, (&mut *acc, base), avx2);
                 acc[i - base].add(&sum);
             }
         };

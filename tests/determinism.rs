@@ -1,7 +1,6 @@
 //! The same case gives the same numbers bit for bit whatever the thread count (every sum runs
 //! in a fixed order: see `sph::bands`; reductions are sequential or order-independent) and
-//! with or without the AVX2 pair loops (they repeat the scalar operations in order), and
-//! with the neighbour and pair passes fused or apart.
+//! with or without the AVX2 pair loops (they repeat the scalar operations in order).
 
 use std::path::Path;
 
@@ -13,10 +12,6 @@ fn run_on(threads: usize, steps: usize) -> Snapshot {
 }
 
 fn run_with(threads: usize, simd: bool, set: &[&str], steps: usize) -> Snapshot {
-    run_full(threads, simd, true, set, steps)
-}
-
-fn run_full(threads: usize, simd: bool, fused: bool, set: &[&str], steps: usize) -> Snapshot {
     let mut over = vec!["resolution.per_unit_length=25".to_string()];
     over.extend(set.iter().map(|s| s.to_string()));
     let case = Case::load(Path::new(set_case(set)), &over).unwrap();
@@ -27,7 +22,6 @@ fn run_full(threads: usize, simd: bool, fused: bool, set: &[&str], steps: usize)
     pool.install(|| {
         let mut sim = AnySimulation::new(&case).unwrap();
         sim.set_simd(simd);
-        sim.set_fused(fused);
         for _ in 0..steps {
             sim.step().unwrap();
         }
@@ -70,22 +64,11 @@ fn one_and_two_threads_agree_bit_for_bit() {
     let a = run_on(1, 30);
     let b = run_on(2, 30);
     assert_same(&a, &b, "1 thread vs 2 threads");
-    // The two-pass path (grad-h needs the summed n before the pair terms).
-    let set = ["scheme.grad_h=true"];
+    // And without grad-h (every Omega 1).
+    let set = ["scheme.grad_h=false"];
     let a = run_with(1, true, &set, 30);
     let b = run_with(2, true, &set, 30);
     assert_same(&a, &b, "1 thread vs 2 threads with grad-h");
-}
-
-/// The fused sweep against the neighbour pass, lists and pair pass it replaces.
-#[test]
-fn fused_and_two_pass_sweeps_agree_bit_for_bit() {
-    let set = ["scheme.alpha_e=1.0", "scheme.beta_e=1.0"];
-    for simd in [true, false] {
-        let a = run_full(2, simd, true, &set, 25);
-        let b = run_full(2, simd, false, &set, 25);
-        assert_same(&a, &b, &format!("fused vs two passes (AVX2 {simd})"));
-    }
 }
 
 /// The AVX2 loops against the scalar ones, with every term on: viscosity, conductivity, the

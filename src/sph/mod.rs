@@ -205,10 +205,6 @@ impl AnySimulation {
     pub fn simd(&self) -> bool {
         each!(self, s => s.simd())
     }
-    /// See `Simulation::set_fused`.
-    pub fn set_fused(&mut self, on: bool) {
-        each!(self, s => s.set_fused(on))
-    }
     pub fn pairs_last(&self) -> u64 {
         each!(self, s => s.pairs_last())
     }

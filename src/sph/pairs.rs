@@ -329,16 +329,13 @@ mod x86 {
             let mut sum_a = _mm256_loadu_pd(sp);
             let mut sum_b = _mm256_loadu_pd(sp.add(4));
             let groups = js.len() / 4 * 4;
-            assert!(
-                js[..groups]
-                    .iter()
-                    .all(|&j| j as usize >= base
-                        && j as usize - base < packed.len()
-                        && j as usize - base < acc.len())
-            );
+            assert!(js[..groups].iter().all(|&j| j as usize >= base
+                && j as usize - base < packed.len()
+                && j as usize - base < acc.len()));
             let index = |k: usize| {
                 let jv = _mm_loadu_si128(js.as_ptr().add(k) as *const __m128i);
-                let local = _mm256_sub_epi64(_mm256_cvtepu32_epi64(jv), _mm256_set1_epi64x(base as i64));
+                let local =
+                    _mm256_sub_epi64(_mm256_cvtepu32_epi64(jv), _mm256_set1_epi64x(base as i64));
                 _mm256_mul_epu32(local, _mm256_set1_epi64x(stride as i64))
             };
             // Separations, r and 1/r of up to CHUNK pairs ahead: the square roots and

@@ -259,10 +259,7 @@ mod x86 {
                 let dy = _mm256_sub_pd(yi, ys);
                 let r2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
                 // r2_cut is the fourth field of each `AtH`.
-                let cut_j = _mm256_i64gather_pd::<8>(
-                    at.add(4 * j + 3),
-                    lanes4,
-                );
+                let cut_j = _mm256_i64gather_pd::<8>(at.add(4 * j + 3), lanes4);
                 let hit = _mm256_or_pd(
                     _mm256_cmp_pd::<_CMP_LT_OQ>(r2, cut_i),
                     _mm256_cmp_pd::<_CMP_LT_OQ>(r2, cut_j),
@@ -362,8 +359,7 @@ mod x86 {
                 _mm256_storeu_pd(l[4].as_mut_ptr(), r2);
                 for lane in 0..(len - k).min(4) {
                     let jj = f.j[k + lane] as usize;
-                    let listed =
-                        l[4][lane] > 0.0 && (!fluid_only || run.roles[jj] == role::FLUID);
+                    let listed = l[4][lane] > 0.0 && (!fluid_only || run.roles[jj] == role::FLUID);
                     out.pair(jj, [l[0][lane], l[1][lane], l[2][lane], l[3][lane]], listed);
                 }
                 k += 4;

@@ -23,6 +23,8 @@ const PARALLEL_MIN_PARTICLES: usize = 4096;
 const PARALLEL_CHUNK: usize = 512;
 /// Fewest particles in a band of the pair scatter (`bands`), besides its two rows of cells.
 const BAND_MIN_PARTICLES: usize = 256;
+/// Bands in a chunk of `Simulation::sweep`.
+const CHUNK_BANDS: usize = 8;
 
 /// What a particle takes part in, by its distance from the fluid (decided per evaluation from
 /// the cells around it). A boundary particle with no fluid among its candidates has no pair
@@ -137,9 +139,8 @@ pub struct Simulation<V: Vector> {
     lists: NeighbourLists,
     /// The AVX2 loops may run (`simd::available`; same results as the scalar ones).
     avx2: bool,
-    /// Without grad-h, the neighbour and pair passes run as one sweep (`fused_pass`; same
-    /// results as the two passes).
-    fused: bool,
+    /// Where the chunks of `sweep` start, and the particle count.
+    chunk_bounds: Vec<usize>,
     // Clock.
     t: f64,
     step: u64,
@@ -155,7 +156,309 @@ pub struct Simulation<V: Vector> {
     initial: Totals,
 }
 
-/// What the neighbour walk of one particle reads (`summed_n`, `fused_pass`).
+/// The arrays a chunk of `Simulation::sweep` writes: neighbour sums, the lists (partners,
+/// `W` at both smoothing lengths, counts), `n_sum`, `Omega`, packed state, pair sums.
+type SweepWindow<'a, V> = (
+    &'a mut [[f64; 2]],
+    (
+        Slabs<'a, u32>,
+        (
+            Slabs<'a, f64>,
+            (
+                Slabs<'a, f64>,
+                (
+                    &'a mut [u32],
+                    (
+                        &'a mut [f64],
+                        (&'a mut [f64], (&'a mut [Packed<V>], &'a mut [Acc<V>])),
+                    ),
+                ),
+            ),
+        ),
+    ),
+);
+
+/// The lists of pairs waiting for their partners' `Omega` in a chunk of a sweep, in a ring
+/// that grows to what the chunk keeps waiting (a few rows of particles' lists), so it stays
+/// in cache; one per thread.
+#[derive(Debug, Default)]
+struct Ring {
+    j: Vec<u32>,
+    w_i: Vec<f64>,
+    w_j: Vec<f64>,
+    /// Where the next list goes.
+    head: usize,
+    /// The waiting lists, oldest first: start, length, last partner.
+    pending: std::collections::VecDeque<(u32, u32, u32)>,
+}
+
+impl Ring {
+    fn reset(&mut self) {
+        self.head = 0;
+        self.pending.clear();
+    }
+
+    /// Where a list of up to `cap` entries can go without overwriting a waiting one: at the
+    /// head, or back at the start; the ring doubles (waiting lists moved to its front) when
+    /// neither has room.
+    fn room(&mut self, cap: usize) -> usize {
+        let len = self.j.len();
+        match self.pending.front() {
+            None => {
+                if cap > len {
+                    self.grow(cap);
+                }
+                self.head = 0;
+                return 0;
+            }
+            Some(&(tail, _, _)) => {
+                let tail = tail as usize;
+                if self.head >= tail {
+                    if self.head + cap <= len {
+                        return self.head;
+                    }
+                    if cap < tail {
+                        return 0;
+                    }
+                } else if self.head + cap < tail {
+                    return self.head;
+                }
+            }
+        }
+        self.grow(cap);
+        self.head
+    }
+
+    fn grow(&mut self, cap: usize) {
+        let len = (2 * self.j.len()).max(8 * cap).max(1024);
+        let (mut j, mut w_i, mut w_j) = (vec![0; len], vec![0.0; len], vec![0.0; len]);
+        let mut at = 0;
+        for p in self.pending.iter_mut() {
+            let (s, n) = (p.0 as usize, p.1 as usize);
+            j[at..at + n].copy_from_slice(&self.j[s..s + n]);
+            w_i[at..at + n].copy_from_slice(&self.w_i[s..s + n]);
+            w_j[at..at + n].copy_from_slice(&self.w_j[s..s + n]);
+            p.0 = at as u32;
+            at += n;
+        }
+        (self.j, self.w_i, self.w_j, self.head) = (j, w_i, w_j, at);
+    }
+}
+
+thread_local! {
+    static RING: std::cell::RefCell<Ring> = std::cell::RefCell::new(Ring::default());
+}
+
+/// What every chunk of a sweep shares.
+struct ChunkCtx<'a, V> {
+    walk: Walk<'a, V>,
+    pairs: PairKernel,
+    /// Chunk `c` holds the particles `bounds[c]..bounds[c + 1]`.
+    bounds: &'a [usize],
+    /// The bands (see `bands`): a pair's partner lies in its band or the next.
+    bands: &'a [usize],
+    n: &'a [f64],
+    cap: usize,
+    want_omega: bool,
+}
+
+impl<'a, V: Vector> ChunkCtx<'a, V> {
+    fn chunk<'w>(&'w self, c: usize, base: usize, w: SweepWindow<'w, V>) -> Chunk<'w, V> {
+        let (s, e) = (self.bounds[c], self.bounds[c + 1]);
+        // The chunk's first and last bands.
+        let first_end = self.bands[self.bands.partition_point(|&b| b <= s)];
+        let last_start = self.bands[self.bands.partition_point(|&b| b < e) - 1];
+        let next_first_end = if c + 2 < self.bounds.len() {
+            self.bands[self.bands.partition_point(|&b| b <= e)]
+        } else {
+            e
+        };
+        let even = c % 2 == 0;
+        Chunk {
+            ctx: self,
+            base,
+            w,
+            range: s..e,
+            first_end,
+            last_start,
+            next_first_end,
+            defer_first: even && c > 0,
+            defer_last: even && c + 2 < self.bounds.len(),
+        }
+    }
+}
+
+/// One chunk of bands in a sweep. Chunks run as the bands of `bands::phase` do (even chunks
+/// in parallel, each writing itself and the next; then the odd ones), and inside a chunk the
+/// particles go in order: neighbour sums of `k` (into `k` and later particles), then, as
+/// `k`'s own sums are complete, its `n_sum`, `Omega` and pressure term, then the pairs of
+/// every particle whose last partner is `k` or earlier. An even chunk's first band gets sums
+/// from the odd chunk before it, which runs later, and its last band has partners in the odd
+/// chunk after it: their pairs wait for a third pass over the even chunks (`deferred`); the
+/// first band's `Omega` is completed by the odd chunk before. Every particle therefore
+/// receives its contributions in one order fixed by the particles alone, and the results are
+/// the same bits whatever the thread count.
+struct Chunk<'w, V> {
+    ctx: &'w ChunkCtx<'w, V>,
+    base: usize,
+    w: SweepWindow<'w, V>,
+    range: std::ops::Range<usize>,
+    first_end: usize,
+    last_start: usize,
+    next_first_end: usize,
+    defer_first: bool,
+    defer_last: bool,
+}
+
+impl<V: Vector> Chunk<'_, V> {
+    /// The sums, the per-particle terms and the pairs that need nothing of later chunks. The
+    /// lists of the pairs run here pass through `ring` (a few rows of particles' worth, so
+    /// they stay in cache); those of the deferred bands go to the slabs.
+    fn main(mut self, ring: &mut Ring) {
+        let (s, e) = (self.range.start, self.range.end);
+        let p_end = if self.defer_last { self.last_start } else { e };
+        let mut p_next = if self.defer_first { self.first_end } else { s };
+        ring.reset();
+        for k in s..e {
+            if k < p_next || k >= p_end {
+                self.sums(k);
+            } else {
+                self.sums_into(k, ring);
+            }
+            if !(self.defer_first && k < self.first_end) {
+                self.finish(k);
+            }
+            while let Some(&(start, count, last)) = ring.pending.front()
+                && last as usize <= k
+            {
+                self.pairs_from(p_next, ring, start as usize, count as usize);
+                ring.pending.pop_front();
+                p_next += 1;
+            }
+        }
+        if !self.defer_last {
+            // An odd chunk completes the sums of the next (even) chunk's first band.
+            for k in e..self.next_first_end {
+                self.finish(k);
+            }
+        }
+        while let Some((start, count, _)) = ring.pending.pop_front() {
+            self.pairs_from(p_next, ring, start as usize, count as usize);
+            p_next += 1;
+        }
+        debug_assert_eq!(p_next, p_end);
+    }
+
+    /// The neighbour sums of `i`, its list into `ring`.
+    #[inline(always)]
+    fn sums_into(&mut self, i: usize, ring: &mut Ring) {
+        let cap = self.ctx.cap;
+        let start = ring.room(cap);
+        let li = i - self.base;
+        let (nacc, (_, (_, (_, (counts, _))))) = &mut self.w;
+        let out = (
+            &mut ring.j[start..start + cap],
+            &mut ring.w_i[start..start + cap],
+            &mut ring.w_j[start..start + cap],
+        );
+        let count = self.ctx.walk.particle(i, (&mut **nacc, self.base), out);
+        counts[li] = count as u32;
+        let kept = count.min(cap);
+        let last = if kept == 0 {
+            i
+        } else {
+            ring.j[start + kept - 1] as usize
+        };
+        ring.head = start + kept;
+        ring.pending
+            .push_back((start as u32, kept as u32, last as u32));
+    }
+
+    #[inline(always)]
+    fn pairs_from(&mut self, i: usize, ring: &Ring, start: usize, count: usize) {
+        let list = List {
+            j: &ring.j[start..start + count],
+            w_i: &ring.w_i[start..start + count],
+            w_j: &ring.w_j[start..start + count],
+        };
+        let base = self.base;
+        let (_, (_, (_, (_, (_, (_, (_, (packed, acc)))))))) = &mut self.w;
+        let sum = self
+            .ctx
+            .pairs
+            .run(packed, i, list, (&mut **acc, base), self.ctx.walk.avx2);
+        acc[i - base].add(&sum);
+    }
+
+    /// The pairs an even chunk left: those of its first band, then of its last.
+    fn deferred(mut self) {
+        if self.defer_first {
+            for i in self.range.start..self.first_end {
+                self.pairs(i);
+            }
+        }
+        if self.defer_last {
+            for i in self.last_start..self.range.end {
+                self.pairs(i);
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn sums(&mut self, i: usize) {
+        let (li, cap) = (i - self.base, self.ctx.cap);
+        let (nacc, (js, (wis, (wjs, (counts, _))))) = &mut self.w;
+        let slab = li * cap..(li + 1) * cap;
+        let out = (
+            &mut js.data[slab.clone()],
+            &mut wis.data[slab.clone()],
+            &mut wjs.data[slab],
+        );
+        counts[li] = self.ctx.walk.particle(i, (&mut **nacc, self.base), out) as u32;
+    }
+
+    #[inline(always)]
+    fn finish(&mut self, i: usize) {
+        let li = i - self.base;
+        let (nacc, (_, (_, (_, (_, (n_sum, (omega, (packed, _)))))))) = &mut self.w;
+        if self.ctx.walk.roles[i] <= role::NEAR {
+            n_sum[li] = nacc[li][0];
+            if self.ctx.want_omega {
+                omega[li] = grad_h::omega(self.ctx.n[i], V::DIM, nacc[li][1]);
+            }
+        }
+        let p = &mut packed[li];
+        p.p_term = pressure::p_term(p.p, omega[li], p.n);
+    }
+
+    /// The listed pairs of `i` (a slab that overflowed is read no further: the sweep is
+    /// redone).
+    #[inline(always)]
+    fn listed(&self, i: usize) -> std::ops::Range<usize> {
+        let (li, cap) = (i - self.base, self.ctx.cap);
+        let count = (self.w.1.1.1.1.0[li] as usize).min(cap);
+        li * cap..li * cap + count
+    }
+
+    #[inline(always)]
+    fn pairs(&mut self, i: usize) {
+        let slab = self.listed(i);
+        let base = self.base;
+        let (_, (js, (wis, (wjs, (_, (_, (_, (packed, acc)))))))) = &mut self.w;
+        let list = List {
+            j: &js.data[slab.clone()],
+            w_i: &wis.data[slab.clone()],
+            w_j: &wjs.data[slab],
+        };
+        let sum = self
+            .ctx
+            .pairs
+            .run(packed, i, list, (&mut **acc, base), self.ctx.walk.avx2);
+        acc[i - base].add(&sum);
+    }
+}
+
+/// What the neighbour walk of one particle reads (`Simulation::sweep`).
 struct Walk<'a, V> {
     kernel: Gaussian,
     grid: &'a CellGrid,
@@ -168,7 +471,10 @@ struct Walk<'a, V> {
 impl<'a, V: Vector> Walk<'a, V> {
     fn check(self) -> Self {
         let np = self.x.len();
-        debug_assert!(self.at.len() == np, "the kernel constants of `h` must be current");
+        debug_assert!(
+            self.at.len() == np,
+            "the kernel constants of `h` must be current"
+        );
         debug_assert!(
             self.grid.is_sorted() && self.grid.len() == np,
             "sort_by_cell must run first"
@@ -333,7 +639,7 @@ impl<V: Vector> Simulation<V> {
             perm_boundary: Vec::with_capacity(np),
             grid: CellGrid::default(),
             avx2: simd::available(),
-            fused: true,
+            chunk_bounds: Vec::new(),
             lists: NeighbourLists {
                 // The mean count of a uniform lattice (half of which are later neighbours) and
                 // a margin; grown on demand.
@@ -364,15 +670,17 @@ impl<V: Vector> Simulation<V> {
         for (r, &b) in sim.role.iter_mut().zip(&sim.boundary) {
             *r = if b { role::NEAR } else { role::FLUID };
         }
-        sim.at = vec![sim.kernel.at(sim.setup.eta * dx); np];
-        sim.summed_n(false);
-        sim.n.copy_from_slice(&sim.n_sum);
-        sim.evaluate().map_err(|b| CaseError::Invalid {
+        let refused = |b: BlowUp| CaseError::Invalid {
             file: case.file(),
             key: "region".into(),
             value: format!("particle {} ({})", b.particle, b.phase),
             allowed: format!("the initial state is not admissible: {}", b.what),
-        })?;
+        };
+        // The sweep's pair sums are discarded here: only `n_sum` is wanted.
+        sim.pack().map_err(refused)?;
+        sim.sweep(false);
+        sim.n.copy_from_slice(&sim.n_sum);
+        sim.evaluate().map_err(refused)?;
         sim.initial = sim.totals();
         Ok(sim)
     }
@@ -385,12 +693,6 @@ impl<V: Vector> Simulation<V> {
     /// the same bits.
     pub fn set_simd(&mut self, on: bool) {
         self.avx2 = on && simd::available();
-    }
-
-    /// Lets the neighbour and pair passes run as one sweep where the scheme allows it (the
-    /// default), or as two passes with the lists in between: both give the same bits.
-    pub fn set_fused(&mut self, on: bool) {
-        self.fused = on;
     }
 
     /// Whether the AVX2 pair loops run.
@@ -528,16 +830,29 @@ impl<V: Vector> Simulation<V> {
         bands::chunks(&mut self.h[..], 0, np, PARALLEL_CHUNK, par, &set);
     }
 
-    /// The neighbour pass, each pair once: `n_sum_i = sum_j W(r_ij, h_i)` into `n_sum` at the
-    /// smoothing lengths in `h`, the grad-h factor `Omega_i` (from the evolved `n_i`) into
-    /// `omega` when asked, and the lists of pairs the pair pass walks, with `W(r_ij, h_i)` and
-    /// `W(r_ij, h_j)` so that the pair pass evaluates no exponential. Particles whose role is
-    /// `HALO` or `IDLE` keep their `n_sum` and `omega`. Needs `sort_by_cell` first.
-    fn summed_n(&mut self, want_omega: bool) {
+    /// The neighbour pass (`n_sum`, and `Omega` when `want_omega`), the pressure terms that
+    /// follow from it, and the pair pass, in one sweep over the particles: each particle's
+    /// pairs run a band or so behind its neighbour sums, once the `Omega` of every partner is
+    /// complete, so its list is read back from cache rather than memory (see `Chunk`).
+    fn sweep(&mut self, want_omega: bool) {
         let np = self.x.len();
-        let par = np >= PARALLEL_MIN_PARTICLES;
+        let par = self.par();
         self.grid.bands(BAND_MIN_PARTICLES, &mut self.bounds);
+        // Chunks of whole bands, fixed by the particles alone (not the thread count).
+        self.chunk_bounds.clear();
+        self.chunk_bounds
+            .extend(self.bounds.iter().copied().step_by(CHUNK_BANDS));
+        let bands = self.bounds.len().saturating_sub(1);
+        if bands % CHUNK_BANDS != 0 {
+            // The last chunk takes the remainder, or joins the one before if only one band.
+            if bands % CHUNK_BANDS == 1 && self.chunk_bounds.len() > 1 {
+                self.chunk_bounds.pop();
+            }
+            self.chunk_bounds.push(np);
+        }
+        let mut acc = std::mem::take(&mut self.acc);
         loop {
+            self.init_acc(&mut acc);
             let lists = &mut self.lists;
             let cap = lists.cap.max(1);
             lists.j.resize(np * cap, 0);
@@ -556,139 +871,67 @@ impl<V: Vector> Simulation<V> {
                 avx2: self.avx2,
             }
             .check();
-            let bounds = &self.bounds;
-            let task = |b: usize,
-                        base: usize,
-                        (acc, (js, (wis, (wjs, counts)))): (
-                &mut [[f64; 2]],
-                (Slabs<u32>, (Slabs<f64>, (Slabs<f64>, &mut [u32]))),
-            )| {
-                for i in bounds[b]..bounds[b + 1] {
-                    let li = i - base;
-                    let slab = li * cap..(li + 1) * cap;
-                    let out = (
-                        &mut js.data[slab.clone()],
-                        &mut wis.data[slab.clone()],
-                        &mut wjs.data[slab],
-                    );
-                    counts[li] = walk.particle(i, (&mut *acc, base), out) as u32;
-                }
+            let ctx = ChunkCtx {
+                walk,
+                pairs: PairKernel::new(&self.params, self.setup.mass_flux_between_phases),
+                bounds: &self.chunk_bounds,
+                bands: &self.bounds,
+                n: &self.n,
+                cap,
+                want_omega,
             };
-            for parity in 0..2 {
-                let window = (
-                    &mut self.nacc[..],
+            macro_rules! window {
+                () => {
                     (
-                        Slabs {
-                            cap,
-                            data: &mut lists.j[..],
-                        },
+                        &mut self.nacc[..],
                         (
                             Slabs {
                                 cap,
-                                data: &mut lists.w_i[..],
+                                data: &mut lists.j[..],
                             },
                             (
                                 Slabs {
                                     cap,
-                                    data: &mut lists.w_j[..],
+                                    data: &mut lists.w_i[..],
                                 },
-                                &mut lists.count[..],
+                                (
+                                    Slabs {
+                                        cap,
+                                        data: &mut lists.w_j[..],
+                                    },
+                                    (
+                                        &mut lists.count[..],
+                                        (
+                                            &mut self.n_sum[..],
+                                            (
+                                                &mut self.omega[..],
+                                                (&mut self.packed[..], &mut acc[..]),
+                                            ),
+                                        ),
+                                    ),
+                                ),
                             ),
                         ),
-                    ),
-                );
-                bands::phase(window, bounds, parity, par, &task);
+                    )
+                };
             }
+            let main = |c: usize, base: usize, w: SweepWindow<'_, V>| {
+                RING.with_borrow_mut(|ring| ctx.chunk(c, base, w).main(ring))
+            };
+            let deferred =
+                |c: usize, base: usize, w: SweepWindow<'_, V>| ctx.chunk(c, base, w).deferred();
+            let chunk_bounds = &self.chunk_bounds;
+            bands::phase(window!(), chunk_bounds, 0, par, &main);
+            bands::phase(window!(), chunk_bounds, 1, par, &main);
+            bands::phase(window!(), chunk_bounds, 0, par, &deferred);
             let most = lists.count.iter().copied().max().unwrap_or(0) as usize;
             if most <= cap {
                 break;
             }
-            // A slab overflowed (particles crowded together): grow and do the pass again.
+            // A slab overflowed (particles crowded together): grow and do the sweep again.
             lists.cap = most + most / 4 + 4;
         }
-        self.store_sums(want_omega);
-    }
-
-    /// The neighbour pass and the pair pass in one sweep, for the scheme without grad-h (whose
-    /// pair terms need nothing of the summed `n`). Each particle's pairs go to a list on the
-    /// stack and through the pair kernel at once, so no list reaches memory; every sum gets the
-    /// same terms in the same order as `summed_n` then `pair_pass`, so the bits are the same.
-    /// Returns false, with the sums to be redone by those two, if a particle has more than
-    /// `FUSED_MAX` pairs.
-    fn fused_pass(&mut self) -> bool {
-        const FUSED_MAX: usize = 192;
-        let np = self.x.len();
-        let par = self.par();
-        self.grid.bands(BAND_MIN_PARTICLES, &mut self.bounds);
-        self.nacc.resize(np, [0.0; 2]);
-        let zero = |_: usize, a: &mut [[f64; 2]]| a.fill([0.0; 2]);
-        bands::chunks(&mut self.nacc[..], 0, np, PARALLEL_CHUNK, par, &zero);
-        let mut acc = std::mem::take(&mut self.acc);
-        self.init_acc(&mut acc);
-        let overflow = std::sync::atomic::AtomicBool::new(false);
-        {
-            let walk = Walk {
-                kernel: self.kernel,
-                grid: &self.grid,
-                x: &self.x,
-                at: &self.at,
-                roles: &self.role,
-                avx2: self.avx2,
-            }
-            .check();
-            let (packed, bounds) = (&self.packed, &self.bounds);
-            let kernel = PairKernel::new(&self.params, self.setup.mass_flux_between_phases);
-            let task = |b: usize, base: usize, (nacc, acc): (&mut [[f64; 2]], &mut [Acc<V>])| {
-                let mut js = [0u32; FUSED_MAX];
-                let mut wis = [0.0f64; FUSED_MAX];
-                let mut wjs = [0.0f64; FUSED_MAX];
-                for i in bounds[b]..bounds[b + 1] {
-                    let count =
-                        walk.particle(i, (&mut *nacc, base), (&mut js, &mut wis, &mut wjs));
-                    if count > FUSED_MAX {
-                        overflow.store(true, std::sync::atomic::Ordering::Relaxed);
-                        continue;
-                    }
-                    let list = List {
-                        j: &js[..count],
-                        w_i: &wis[..count],
-                        w_j: &wjs[..count],
-                    };
-                    let sum = kernel.run(&packed[base..], i, list, (&mut *acc, base), walk.avx2);
-                    acc[i - base].add(&sum);
-                }
-            };
-            for parity in 0..2 {
-                let window = (&mut self.nacc[..], &mut acc[..]);
-                bands::phase(window, bounds, parity, par, &task);
-            }
-        }
         self.acc = acc;
-        if overflow.into_inner() {
-            return false;
-        }
-        self.store_sums(false);
-        true
-    }
-
-    /// `n_sum` (and `omega`, when asked) from the neighbour sums of the particles in the pass.
-    fn store_sums(&mut self, want_omega: bool) {
-        let np = self.x.len();
-        let (n, roles, nacc) = (&self.n, &self.role, &self.nacc);
-        let store = |s: usize, (n_sum, omega): (&mut [f64], &mut [f64])| {
-            for k in 0..n_sum.len() {
-                let i = s + k;
-                if roles[i] <= role::NEAR {
-                    n_sum[k] = nacc[i][0];
-                    if want_omega {
-                        omega[k] = grad_h::omega(n[i], V::DIM, nacc[i][1]);
-                    }
-                }
-            }
-        };
-        let par = self.par();
-        let window = (&mut self.n_sum[..], &mut self.omega[..]);
-        bands::chunks(window, 0, np, PARALLEL_CHUNK, par, &store);
     }
 
     /// The equation of state of every particle at the current `(n, e)`, packed for the pair
@@ -790,12 +1033,10 @@ impl<V: Vector> Simulation<V> {
         self.assign_roles();
         self.pack()?;
         let grad_h = self.setup.grad_h;
-        if grad_h {
-            self.summed_n(true);
-        }
         let par = self.par();
+        // Without grad-h every Omega stays 1.
+        self.sweep(grad_h);
         let bad_omega = |o: &f64| !(o.is_finite() && *o > 0.0);
-        // Without grad-h every Omega is 1.
         let any_bad = grad_h
             && if par {
                 self.omega.par_iter().any(bad_omega)
@@ -805,20 +1046,6 @@ impl<V: Vector> Simulation<V> {
         if any_bad && let Some(i) = self.omega.iter().position(bad_omega) {
             let omega = self.omega[i];
             return Err(self.blow_up(i, format!("grad-h factor Omega = {omega:e} <= 0")));
-        }
-        let omega = &self.omega;
-        let p_terms = |s: usize, packed: &mut [Packed<V>]| {
-            for (p, &o) in packed.iter_mut().zip(&omega[s..]) {
-                p.p_term = pressure::p_term(p.p, o, p.n);
-            }
-        };
-        let np = self.packed.len();
-        bands::chunks(&mut self.packed[..], 0, np, PARALLEL_CHUNK, par, &p_terms);
-        if grad_h || !self.fused || !self.fused_pass() {
-            if !grad_h {
-                self.summed_n(false);
-            }
-            self.pair_pass();
         }
         let mut a = std::mem::take(&mut self.a);
         let mut ndot = std::mem::take(&mut self.ndot);
@@ -872,34 +1099,6 @@ impl<V: Vector> Simulation<V> {
         self.wall_force = wall;
         self.choose_dt();
         Ok(())
-    }
-
-    /// The pair loop: every term of the scheme, once for each listed pair, added to both
-    /// particles (see `bands` for the deterministic parallel scatter).
-    fn pair_pass(&mut self) {
-        let mut acc = std::mem::take(&mut self.acc);
-        self.init_acc(&mut acc);
-        let (lists, packed, bounds) = (&self.lists, &self.packed, &self.bounds);
-        let cap = lists.cap;
-        let kernel = PairKernel::new(&self.params, self.setup.mass_flux_between_phases);
-        let avx2 = self.avx2;
-        let task = |b: usize, base: usize, acc: &mut [Acc<V>]| {
-            for i in bounds[b]..bounds[b + 1] {
-                let count = lists.count[i] as usize;
-                let slab = i * cap..i * cap + count;
-                let list = List {
-                    j: &lists.j[slab.clone()],
-                    w_i: &lists.w_i[slab.clone()],
-                    w_j: &lists.w_j[slab],
-                };
-                let sum = kernel.run(&packed[base..], i, list, (&mut *acc, base), avx2);
-                acc[i - base].add(&sum);
-            }
-        };
-        for parity in 0..2 {
-            bands::phase(&mut acc[..], bounds, parity, self.par(), &task);
-        }
-        self.acc = acc;
     }
 
     /// The pair sums before the pair terms: zero, with the signal speed's floor `2 c_i`.
@@ -1172,5 +1371,62 @@ impl<V: Vector> Simulation<V> {
             s.boundary[k] = self.boundary[i];
         }
         s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Ring;
+
+    /// Lists pushed and consumed in order come back intact through wraps and growth,
+    /// whatever their lengths and however many wait at once.
+    #[test]
+    fn ring_keeps_waiting_lists_through_wraps_and_growth() {
+        let mut ring = Ring::default();
+        ring.reset();
+        let cap = 40;
+        let mut next_id = 0u32;
+        let mut expected = std::collections::VecDeque::new();
+        let mut state = 12345u64;
+        let mut rand = |m: u64| {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 33) % m
+        };
+        let mut grown = 0;
+        for _ in 0..20_000 {
+            // Push a list, then consume up to three (the waiting set drifts up and down).
+            let len_before = ring.j.len();
+            let start = ring.room(cap);
+            if ring.j.len() != len_before {
+                grown += 1;
+            }
+            let n = rand(cap as u64 + 1) as usize;
+            for k in 0..n {
+                ring.j[start + k] = next_id + k as u32;
+                ring.w_i[start + k] = f64::from(next_id) + k as f64 * 0.5;
+            }
+            ring.head = start + n;
+            ring.pending.push_back((start as u32, n as u32, 0));
+            expected.push_back((next_id, n));
+            next_id += 1000;
+            for _ in 0..rand(3) {
+                let Some((s, n, _)) = ring.pending.pop_front() else {
+                    break;
+                };
+                let (id, m) = expected.pop_front().unwrap();
+                assert_eq!(n as usize, m);
+                for k in 0..m {
+                    assert_eq!(ring.j[s as usize + k], id + k as u32);
+                    assert_eq!(ring.w_i[s as usize + k], f64::from(id) + k as f64 * 0.5);
+                }
+            }
+        }
+        assert!(grown >= 1);
+        // Waiting lists never overlap.
+        let mut spans: Vec<(u32, u32)> = ring.pending.iter().map(|p| (p.0, p.0 + p.1)).collect();
+        spans.sort();
+        assert!(spans.windows(2).all(|w| w[0].1 <= w[1].0));
     }
 }

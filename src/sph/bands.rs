@@ -126,6 +126,48 @@ pub fn chunks<W: Window>(
     );
 }
 
+/// Groups the bands of `bounds` into chunks of whole bands for a phase scatter over chunks:
+/// about one per `per_chunk` bands, their count a multiple of 8 where there are enough (so
+/// each phase's chunks divide evenly among 2, 4 or 8 threads), of about equal `weight(s, e)`
+/// (of the particles `s..e`), each at least two bands. `out[c]..out[c + 1]` are the particles
+/// of chunk `c`.
+pub fn group(
+    bounds: &[usize],
+    per_chunk: usize,
+    weight: impl Fn(usize, usize) -> usize,
+    out: &mut Vec<usize>,
+) {
+    let bands = bounds.len().saturating_sub(1);
+    let c = bands / per_chunk.max(1);
+    let chunks = match c {
+        8.. => c / 8 * 8,
+        4..=7 => 4,
+        2..=3 => 2,
+        _ => 1,
+    };
+    out.clear();
+    out.push(bounds.first().copied().unwrap_or(0));
+    if bands == 0 {
+        return;
+    }
+    let total: usize = (0..bands).map(|b| weight(bounds[b], bounds[b + 1])).sum();
+    let (mut sum, mut first) = (0, 0);
+    for b in 0..bands {
+        sum += weight(bounds[b], bounds[b + 1]);
+        let made = out.len();
+        // Cut after band b once the chunk's share is reached, leaving two bands a chunk.
+        if made < chunks
+            && b + 1 - first >= 2
+            && bands - (b + 1) >= 2 * (chunks - made)
+            && sum * chunks >= total * made
+        {
+            out.push(bounds[b + 1]);
+            first = b + 1;
+        }
+    }
+    out.push(bounds[bands]);
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -167,6 +209,43 @@ mod tests {
                 phase(&mut acc[..], &bounds, parity, par, &task);
             }
             assert_eq!(acc, expected, "par = {par}");
+        }
+    }
+
+    /// Chunks cover every band once, in order, at least two bands each, in a multiple of 8
+    /// where the bands allow, with about equal weights.
+    #[test]
+    fn groups_are_whole_bands_of_about_equal_weight() {
+        for bands in [1, 2, 3, 5, 9, 17, 40, 41, 83, 166] {
+            let bounds: Vec<usize> = (0..=bands).map(|b| b * 100).collect();
+            // Weight: the particles past 30 % of the range count double, the first 10 % none.
+            let weight = |s: usize, e: usize| {
+                (s..e)
+                    .map(|i| match i * 10 / (bands * 100) {
+                        0 => 0,
+                        1 | 2 => 1,
+                        _ => 2,
+                    })
+                    .sum::<usize>()
+            };
+            let mut out = Vec::new();
+            group(&bounds, 5, weight, &mut out);
+            assert_eq!(out[0], 0);
+            assert_eq!(*out.last().unwrap(), bands * 100);
+            let chunks = out.len() - 1;
+            for w in out.windows(2) {
+                assert!(w[1] - w[0] >= 200 || chunks == 1, "{bands}: {out:?}");
+                assert_eq!(w[0] % 100, 0);
+            }
+            if bands >= 40 {
+                assert_eq!(chunks % 8, 0, "{bands}: {chunks}");
+                let ws: Vec<usize> = out.windows(2).map(|w| weight(w[0], w[1])).collect();
+                let mean = ws.iter().sum::<usize>() / chunks;
+                // Within a band's weight (200) or so of the mean, beyond the weightless start.
+                for &w in &ws[1..] {
+                    assert!(w.abs_diff(mean) <= 2 * 200 + mean / 4, "{bands}: {ws:?}");
+                }
+            }
         }
     }
 }

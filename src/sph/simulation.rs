@@ -23,8 +23,8 @@ const PARALLEL_MIN_PARTICLES: usize = 4096;
 const PARALLEL_CHUNK: usize = 512;
 /// Fewest particles in a band of the pair scatter (`bands`), besides its two rows of cells.
 const BAND_MIN_PARTICLES: usize = 256;
-/// Bands in a chunk of `Simulation::sweep`.
-const CHUNK_BANDS: usize = 8;
+/// Bands a chunk of `Simulation::sweep` aims at.
+const CHUNK_BANDS: usize = 5;
 
 /// What a particle takes part in, by its distance from the fluid (decided per evaluation from
 /// the cells around it). A boundary particle with no fluid among its candidates has no pair
@@ -838,18 +838,11 @@ impl<V: Vector> Simulation<V> {
         let np = self.x.len();
         let par = self.par();
         self.grid.bands(BAND_MIN_PARTICLES, &mut self.bounds);
-        // Chunks of whole bands, fixed by the particles alone (not the thread count).
-        self.chunk_bounds.clear();
-        self.chunk_bounds
-            .extend(self.bounds.iter().copied().step_by(CHUNK_BANDS));
-        let bands = self.bounds.len().saturating_sub(1);
-        if bands % CHUNK_BANDS != 0 {
-            // The last chunk takes the remainder, or joins the one before if only one band.
-            if bands % CHUNK_BANDS == 1 && self.chunk_bounds.len() > 1 {
-                self.chunk_bounds.pop();
-            }
-            self.chunk_bounds.push(np);
-        }
+        // Chunks of whole bands, fixed by the particles alone (not the thread count), of
+        // about equal numbers of particles that take part.
+        let roles = &self.role;
+        let active = |s: usize, e: usize| roles[s..e].iter().filter(|&&r| r <= role::HALO).count();
+        bands::group(&self.bounds, CHUNK_BANDS, active, &mut self.chunk_bounds);
         let mut acc = std::mem::take(&mut self.acc);
         loop {
             self.init_acc(&mut acc);

@@ -36,7 +36,7 @@ pub struct CellGrid {
     /// Scratch: per-cell largest `h`, and its running maximum.
     cell_h: Vec<f64>,
     cell_h2: Vec<f64>,
-    /// Cell size and largest `h` of the last `build`.
+    /// Cell size and largest `h` of the last `build` (the tests rebuild with them).
     last: (f64, f64),
 }
 
@@ -74,18 +74,29 @@ impl CellGrid {
         let cell_size =
             (cutoff * h_typ / Self::REACH as f64).max(cutoff * h_max / Self::MAX_REACH as f64);
         self.last = (cell_size, h_max);
-        self.build_sized(x, h, cutoff, cell_size, h_max, true);
+        self.build_sized(x, h, cutoff, cell_size, h_max);
     }
 
-    /// The grid again with the cell size of the last `build`, for the same particles after
-    /// sorting them by it (so the sorted order is its own order).
-    pub fn rebuild<V: Vector>(&mut self, x: &[V], h: &[f64], cutoff: f64) {
-        let (cell_size, h_max) = self.last;
-        // The cells hold the same particles as before: their reach stands.
-        let reach = std::mem::take(&mut self.reach);
-        let max_reach = self.max_reach;
-        self.build_sized(x, h, cutoff, cell_size, h_max, false);
-        (self.reach, self.max_reach) = (reach, max_reach);
+    /// The grid of the same particles after they were permuted into its `order`: the cells
+    /// keep their particles (and reach); each particle's index is now its place in the order.
+    pub fn sorted(&mut self) {
+        let n = self.order.len();
+        let mut cell_of = std::mem::take(&mut self.cursor);
+        cell_of.clear();
+        let (old, order) = (&self.cell_of, &self.order);
+        if n >= PAR_CELLS {
+            cell_of.par_extend(order.par_iter().map(|&j| old[j as usize]));
+            self.order
+                .par_iter_mut()
+                .enumerate()
+                .for_each(|(i, o)| *o = i as u32);
+        } else {
+            cell_of.extend(order.iter().map(|&j| old[j as usize]));
+            for (i, o) in self.order.iter_mut().enumerate() {
+                *o = i as u32;
+            }
+        }
+        self.cursor = std::mem::replace(&mut self.cell_of, cell_of);
     }
 
     fn build_sized<V: Vector>(
@@ -95,18 +106,34 @@ impl CellGrid {
         cutoff: f64,
         cell_size: f64,
         h_max: f64,
-        with_reach: bool,
     ) {
         let d = V::DIM;
-        let mut lo = [f64::INFINITY; 2];
-        let mut hi = [f64::NEG_INFINITY; 2];
-        for p in x {
+        let bbox = |(mut lo, mut hi): ([f64; 2], [f64; 2]), p: &V| {
             for k in 0..d {
                 let c = p.get(k);
                 lo[k] = lo[k].min(c);
                 hi[k] = hi[k].max(c);
             }
-        }
+            (lo, hi)
+        };
+        let empty = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        // Minima and maxima: the same in any order.
+        let (mut lo, mut hi) = if x.len() >= PAR_CELLS {
+            x.par_iter()
+                .with_min_len(PAR_CELLS)
+                .fold(|| empty, bbox)
+                .reduce(
+                    || empty,
+                    |a, b| {
+                        let m = |f: fn(f64, f64) -> f64, u: [f64; 2], v: [f64; 2]| {
+                            [f(u[0], v[0]), f(u[1], v[1])]
+                        };
+                        (m(f64::min, a.0, b.0), m(f64::max, a.1, b.1))
+                    },
+                )
+        } else {
+            x.iter().fold(empty, bbox)
+        };
         if x.is_empty() {
             lo = [0.0; 2];
             hi = [0.0; 2];
@@ -155,9 +182,7 @@ impl CellGrid {
             self.order[*slot as usize] = i as u32;
             *slot += 1;
         }
-        if with_reach {
-            self.set_reach(h, cutoff, size, h_max);
-        }
+        self.set_reach(h, cutoff, size, h_max);
     }
 
     /// Each cell's reach: `ceil(R H / side)`, with `H` the largest `h` among the cells within
@@ -379,8 +404,21 @@ mod tests {
         let order = g.order().to_vec();
         let x: Vec<V> = order.iter().map(|&j| x[j as usize]).collect();
         let h: Vec<f64> = order.iter().map(|&j| h[j as usize]).collect();
-        g.rebuild(&x, &h, cutoff);
+        g.sorted();
         assert!(g.is_sorted());
+        // The same cells as a grid built afresh from the sorted particles.
+        let mut fresh = CellGrid::default();
+        let (size, h_max) = g.last;
+        fresh.build_sized(&x, &h, cutoff, size, h_max);
+        assert_eq!(
+            (&g.cell_start, &g.cell_of, &g.order, &g.reach),
+            (
+                &fresh.cell_start,
+                &fresh.cell_of,
+                &fresh.order,
+                &fresh.reach
+            )
+        );
         let inside = |i: usize, j: usize| (x[i] - x[j]).norm2() < (cutoff * h[i].max(h[j])).powi(2);
         for i in 0..x.len() {
             let mut got = Vec::new();

@@ -782,8 +782,8 @@ impl<V: Vector> Simulation<V> {
         permute(&mut self.id, order, &mut self.perm_id);
         permute(&mut self.phase, order, &mut self.perm_phase);
         permute(&mut self.boundary, order, &mut self.perm_boundary);
-        // The same cells again, now of sorted particles (a stable sort of sorted input).
-        self.grid.rebuild(&self.x, &self.h, cutoff);
+        // The same cells, now of the sorted particles.
+        self.grid.sorted();
         debug_assert!(self.grid.is_sorted());
     }
 

@@ -839,10 +839,14 @@ impl<V: Vector> Simulation<V> {
         let par = self.par();
         self.grid.bands(BAND_MIN_PARTICLES, &mut self.bounds);
         // Chunks of whole bands, fixed by the particles alone (not the thread count), of
-        // about equal numbers of particles that take part.
+        // about equal work: a fluid particle has all its pairs, a boundary one next to the
+        // fluid about half, one further out only its sums.
         let roles = &self.role;
-        let active = |s: usize, e: usize| roles[s..e].iter().filter(|&&r| r <= role::HALO).count();
-        bands::group(&self.bounds, CHUNK_BANDS, active, &mut self.chunk_bounds);
+        let work = |s: usize, e: usize| {
+            let cost = |r: u8| [4, 2, 1, 0][r as usize];
+            roles[s..e].iter().map(|&r| cost(r)).sum::<usize>()
+        };
+        bands::group(&self.bounds, CHUNK_BANDS, work, &mut self.chunk_bounds);
         let mut acc = std::mem::take(&mut self.acc);
         loop {
             self.init_acc(&mut acc);

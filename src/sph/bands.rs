@@ -127,10 +127,11 @@ pub fn chunks<W: Window>(
 }
 
 /// Groups the bands of `bounds` into chunks of whole bands for a phase scatter over chunks:
-/// about one per `per_chunk` bands, their count a multiple of 8 where there are enough (so
-/// each phase's chunks divide evenly among 2, 4 or 8 threads), of about equal `weight(s, e)`
-/// (of the particles `s..e`), each at least two bands. `out[c]..out[c + 1]` are the particles
-/// of chunk `c`.
+/// about one per `per_chunk` bands, but 8 where that gives fewer (chunks of two bands and
+/// up, so that a small problem still has chunks for two threads in each phase), their count a
+/// multiple of 8 where there are enough (so each phase's chunks divide evenly among 2, 4 or 8
+/// threads), of about equal `weight(s, e)` (of the particles `s..e`), each at least two
+/// bands. `out[c]..out[c + 1]` are the particles of chunk `c`.
 pub fn group(
     bounds: &[usize],
     per_chunk: usize,
@@ -139,6 +140,7 @@ pub fn group(
 ) {
     let bands = bounds.len().saturating_sub(1);
     let c = bands / per_chunk.max(1);
+    let c = if c < 8 { (bands / 2).min(8) } else { c };
     let chunks = match c {
         8.. => c / 8 * 8,
         4..=7 => 4,
@@ -155,11 +157,13 @@ pub fn group(
     for b in 0..bands {
         sum += weight(bounds[b], bounds[b + 1]);
         let made = out.len();
-        // Cut after band b once the chunk's share is reached, leaving two bands a chunk.
+        // Cut after band b once the chunk's share is reached, leaving two bands a chunk (and
+        // cut anyway when a later cut would leave the rest too few).
+        let (left, need) = (bands - (b + 1), 2 * (chunks - made));
         if made < chunks
             && b + 1 - first >= 2
-            && bands - (b + 1) >= 2 * (chunks - made)
-            && sum * chunks >= total * made
+            && left >= need
+            && (sum * chunks >= total * made || left == need)
         {
             out.push(bounds[b + 1]);
             first = b + 1;
@@ -237,7 +241,7 @@ mod tests {
                 assert!(w[1] - w[0] >= 200 || chunks == 1, "{bands}: {out:?}");
                 assert_eq!(w[0] % 100, 0);
             }
-            if bands >= 40 {
+            if bands >= 16 {
                 assert_eq!(chunks % 8, 0, "{bands}: {chunks}");
                 let ws: Vec<usize> = out.windows(2).map(|w| weight(w[0], w[1])).collect();
                 let mean = ws.iter().sum::<usize>() / chunks;

@@ -839,12 +839,25 @@ impl<V: Vector> Simulation<V> {
         let par = self.par();
         self.grid.bands(BAND_MIN_PARTICLES, &mut self.bounds);
         // Chunks of whole bands, fixed by the particles alone (not the thread count), of
-        // about equal work: a fluid particle has all its pairs, a boundary one next to the
-        // fluid about half, one further out only its sums.
-        let roles = &self.role;
+        // about equal work: a fluid particle has all its pairs, twice as dear where it moves
+        // (its pairs with approaching partners take the dissipation terms), a boundary one
+        // next to the fluid about half, one further out only its sums.
+        let (roles, packed) = (&self.role, &self.packed);
         let work = |s: usize, e: usize| {
-            let cost = |r: u8| [4, 2, 1, 0][r as usize];
-            roles[s..e].iter().map(|&r| cost(r)).sum::<usize>()
+            let cost = |i: usize| match roles[i] {
+                role::FLUID => {
+                    let p = &packed[i];
+                    if p.v.norm2() > 1e-16 * p.c * p.c {
+                        8
+                    } else {
+                        4
+                    }
+                }
+                role::NEAR => 2,
+                role::HALO => 1,
+                _ => 0,
+            };
+            (s..e).map(cost).sum::<usize>()
         };
         bands::group(&self.bounds, CHUNK_BANDS, work, &mut self.chunk_bounds);
         let mut acc = std::mem::take(&mut self.acc);

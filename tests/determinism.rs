@@ -68,7 +68,54 @@ fn one_and_two_threads_agree_bit_for_bit() {
     let set = ["scheme.grad_h=false"];
     let a = run_with(1, true, &set, 30);
     let b = run_with(2, true, &set, 30);
-    assert_same(&a, &b, "1 thread vs 2 threads with grad-h");
+    assert_same(&a, &b, "1 thread vs 2 threads without grad-h");
+    // At 25 per unit the passes run apart, band by band; at 50 there are chunks enough to
+    // pipeline them.
+    let set = ["resolution.per_unit_length=50"];
+    let a = run_with(1, true, &set, 10);
+    let b = run_with(2, true, &set, 10);
+    assert_same(&a, &b, "1 thread vs 2 threads, pipelined sweep");
+}
+
+/// The pipelined sweep against the passes run apart (band by band): the same sums in
+/// another order, so the same fields to roundoff.
+#[test]
+fn pipelined_and_apart_sweeps_agree_to_roundoff() {
+    let case = Case::load(
+        Path::new("cases/chamber-air-air.toml"),
+        &["resolution.per_unit_length=50".to_string()],
+    )
+    .unwrap();
+    let run = |piped: bool| {
+        let mut sim = AnySimulation::new(&case).unwrap();
+        sim.set_pipelined(piped);
+        for _ in 0..8 {
+            sim.step().unwrap();
+        }
+        sim.snapshot()
+    };
+    let (a, b) = (run(true), run(false));
+    let fields: [(&str, &Vec<f64>, &Vec<f64>); 5] = [
+        ("u", &a.u, &b.u),
+        ("v", &a.v, &b.v),
+        ("rho", &a.rho, &b.rho),
+        ("p", &a.p, &b.p),
+        ("e", &a.e, &b.e),
+    ];
+    let mut differ = 0;
+    for (name, x, y) in fields {
+        let range = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for (i, (p, q)) in x.iter().zip(y.iter()).enumerate() {
+            assert!(
+                (p - q).abs() <= 1e-12 * range,
+                "{name}[{i}]: {p} vs {q} (range {range})"
+            );
+            differ += usize::from(p != q);
+        }
+    }
+    // Another order of the same sums: some last bits differ (else this compares one path).
+    assert!(differ > 0);
+    assert!(a.u.iter().any(|u| u.abs() > 1e-3));
 }
 
 /// The AVX2 loops against the scalar ones, with every term on: viscosity, conductivity, the
@@ -79,8 +126,9 @@ fn simd_and_scalar_loops_agree_bit_for_bit() {
         eprintln!("no AVX2 on this CPU: only the scalar loops exist here");
         return;
     }
-    let variants: [&[&str]; 4] = [
+    let variants: [&[&str]; 5] = [
         &["scheme.grad_h=true"],
+        &["resolution.per_unit_length=50", "scheme.alpha_e=1.0"],
         &["scheme.alpha_e=1.0", "scheme.beta_e=1.0"],
         &["scheme.mass_flux_field=n", "scheme.alpha_e=0.5"],
         &[
@@ -89,8 +137,9 @@ fn simd_and_scalar_loops_agree_bit_for_bit() {
         ],
     ];
     for set in variants {
-        let a = run_with(2, true, set, 25);
-        let b = run_with(2, false, set, 25);
+        let steps = if set[0].contains("=50") { 8 } else { 25 };
+        let a = run_with(2, true, set, steps);
+        let b = run_with(2, false, set, steps);
         assert_same(&a, &b, &format!("AVX2 vs scalar with {set:?}"));
     }
 }

@@ -127,11 +127,10 @@ pub fn chunks<W: Window>(
 }
 
 /// Groups the bands of `bounds` into chunks of whole bands for a phase scatter over chunks:
-/// about one per `per_chunk` bands, but 8 where that gives fewer (chunks of two bands and
-/// up, so that a small problem still has chunks for two threads in each phase), their count a
-/// multiple of 8 where there are enough (so each phase's chunks divide evenly among 2, 4 or 8
-/// threads), of about equal `weight(s, e)` (of the particles `s..e`), each at least two
-/// bands. `out[c]..out[c + 1]` are the particles of chunk `c`.
+/// about one per `per_chunk` bands, their count a multiple of 8 where there are enough (so
+/// each phase's chunks divide evenly among 2, 4 or 8 threads), of about equal `weight(s, e)`
+/// (of the particles `s..e`), each at least two bands. `out[c]..out[c + 1]` are the particles
+/// of chunk `c`.
 pub fn group(
     bounds: &[usize],
     per_chunk: usize,
@@ -140,7 +139,6 @@ pub fn group(
 ) {
     let bands = bounds.len().saturating_sub(1);
     let c = bands / per_chunk.max(1);
-    let c = if c < 8 { (bands / 2).min(8) } else { c };
     let chunks = match c {
         8.. => c / 8 * 8,
         4..=7 => 4,
@@ -241,7 +239,7 @@ mod tests {
                 assert!(w[1] - w[0] >= 200 || chunks == 1, "{bands}: {out:?}");
                 assert_eq!(w[0] % 100, 0);
             }
-            if bands >= 16 {
+            if bands >= 40 {
                 assert_eq!(chunks % 8, 0, "{bands}: {chunks}");
                 let ws: Vec<usize> = out.windows(2).map(|w| weight(w[0], w[1])).collect();
                 let mean = ws.iter().sum::<usize>() / chunks;

@@ -205,6 +205,10 @@ impl AnySimulation {
     pub fn simd(&self) -> bool {
         each!(self, s => s.simd())
     }
+    /// See `Simulation::set_pipelined`.
+    pub fn set_pipelined(&mut self, on: bool) {
+        each!(self, s => s.set_pipelined(on))
+    }
     pub fn pairs_last(&self) -> u64 {
         each!(self, s => s.pairs_last())
     }

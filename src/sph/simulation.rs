@@ -25,6 +25,8 @@ const PARALLEL_CHUNK: usize = 512;
 const BAND_MIN_PARTICLES: usize = 256;
 /// Bands a chunk of `Simulation::sweep` aims at.
 const CHUNK_BANDS: usize = 5;
+/// Fewest bands for which `Simulation::sweep` pipelines the passes (8 chunks).
+const MIN_PIPED_BANDS: usize = 8 * CHUNK_BANDS;
 
 /// What a particle takes part in, by its distance from the fluid (decided per evaluation from
 /// the cells around it). A boundary particle with no fluid among its candidates has no pair
@@ -141,6 +143,8 @@ pub struct Simulation<V: Vector> {
     avx2: bool,
     /// Where the chunks of `sweep` start, and the particle count.
     chunk_bounds: Vec<usize>,
+    /// `sweep` may pipeline the passes (where there are chunks enough).
+    pipelined: bool,
     // Clock.
     t: f64,
     step: u64,
@@ -284,6 +288,7 @@ impl<'a, V: Vector> ChunkCtx<'a, V> {
             next_first_end,
             defer_first: even && c > 0,
             defer_last: even && c + 2 < self.bounds.len(),
+            even,
         }
     }
 }
@@ -308,6 +313,7 @@ struct Chunk<'w, V> {
     next_first_end: usize,
     defer_first: bool,
     defer_last: bool,
+    even: bool,
 }
 
 impl<V: Vector> Chunk<'_, V> {
@@ -388,6 +394,32 @@ impl<V: Vector> Chunk<'_, V> {
             .pairs
             .run(packed, i, list, (&mut **acc, base), self.ctx.walk.avx2);
         acc[i - base].add(&sum);
+    }
+
+    /// The neighbour sums of a one-band chunk when the passes run apart; an odd band (the
+    /// second of its particles' contributors) then completes itself and the next band, and
+    /// the first band completes itself.
+    fn sums_apart(mut self) {
+        for k in self.range.clone() {
+            self.sums(k);
+        }
+        let (s, e) = (self.range.start, self.range.end);
+        if !self.even {
+            for k in s..self.next_first_end {
+                self.finish(k);
+            }
+        } else if s == 0 {
+            for k in s..e {
+                self.finish(k);
+            }
+        }
+    }
+
+    /// The pairs of a one-band chunk when the passes run apart.
+    fn pairs_apart(mut self) {
+        for i in self.range.clone() {
+            self.pairs(i);
+        }
     }
 
     /// The pairs an even chunk left: those of its first band, then of its last.
@@ -640,6 +672,7 @@ impl<V: Vector> Simulation<V> {
             grid: CellGrid::default(),
             avx2: simd::available(),
             chunk_bounds: Vec::new(),
+            pipelined: true,
             lists: NeighbourLists {
                 // The mean count of a uniform lattice (half of which are later neighbours) and
                 // a margin; grown on demand.
@@ -693,6 +726,12 @@ impl<V: Vector> Simulation<V> {
     /// the same bits.
     pub fn set_simd(&mut self, on: bool) {
         self.avx2 = on && simd::available();
+    }
+
+    /// Lets the sweep pipeline the neighbour and pair passes where it has chunks enough (the
+    /// default), or keeps them apart, band by band: the same sums in another order.
+    pub fn set_pipelined(&mut self, on: bool) {
+        self.pipelined = on;
     }
 
     /// Whether the AVX2 pair loops run.
@@ -860,6 +899,9 @@ impl<V: Vector> Simulation<V> {
             (s..e).map(cost).sum::<usize>()
         };
         bands::group(&self.bounds, CHUNK_BANDS, work, &mut self.chunk_bounds);
+        // With fewer bands, chunks would be too few or too thin (their pairs mostly deferred)
+        // to share the work out: the passes run apart instead, band by band.
+        let piped = self.pipelined && self.bounds.len() > MIN_PIPED_BANDS;
         let mut acc = std::mem::take(&mut self.acc);
         loop {
             self.init_acc(&mut acc);
@@ -884,7 +926,11 @@ impl<V: Vector> Simulation<V> {
             let ctx = ChunkCtx {
                 walk,
                 pairs: PairKernel::new(&self.params, self.setup.mass_flux_between_phases),
-                bounds: &self.chunk_bounds,
+                bounds: if piped {
+                    &self.chunk_bounds
+                } else {
+                    &self.bounds
+                },
                 bands: &self.bounds,
                 n: &self.n,
                 cap,
@@ -930,10 +976,26 @@ impl<V: Vector> Simulation<V> {
             };
             let deferred =
                 |c: usize, base: usize, w: SweepWindow<'_, V>| ctx.chunk(c, base, w).deferred();
-            let chunk_bounds = &self.chunk_bounds;
-            bands::phase(window!(), chunk_bounds, 0, par, &main);
-            bands::phase(window!(), chunk_bounds, 1, par, &main);
-            bands::phase(window!(), chunk_bounds, 0, par, &deferred);
+            if piped {
+                let chunk_bounds = &self.chunk_bounds;
+                bands::phase(window!(), chunk_bounds, 0, par, &main);
+                bands::phase(window!(), chunk_bounds, 1, par, &main);
+                bands::phase(window!(), chunk_bounds, 0, par, &deferred);
+            } else {
+                // Each band a chunk: the sums of the even bands, then of the odd ones (which
+                // complete their own and the next band's), then the pairs likewise.
+                let sums = |b: usize, base: usize, w: SweepWindow<'_, V>| {
+                    ctx.chunk(b, base, w).sums_apart()
+                };
+                let pairs = |b: usize, base: usize, w: SweepWindow<'_, V>| {
+                    ctx.chunk(b, base, w).pairs_apart()
+                };
+                let bounds = &self.bounds;
+                bands::phase(window!(), bounds, 0, par, &sums);
+                bands::phase(window!(), bounds, 1, par, &sums);
+                bands::phase(window!(), bounds, 0, par, &pairs);
+                bands::phase(window!(), bounds, 1, par, &pairs);
+            }
             let most = lists.count.iter().copied().max().unwrap_or(0) as usize;
             if most <= cap {
                 break;

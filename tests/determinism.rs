@@ -38,8 +38,9 @@ fn set_case(set: &[&str]) -> &'static str {
     }
 }
 
-fn assert_same(a: &Snapshot, b: &Snapshot, what: &str) {
-    let fields: [(&str, &Vec<f64>, &Vec<f64>); 8] = [
+/// The fields compared, side by side.
+fn fields<'a>(a: &'a Snapshot, b: &'a Snapshot) -> [(&'static str, &'a [f64], &'a [f64]); 8] {
+    [
         ("x", &a.x, &b.x),
         ("y", &a.y, &b.y),
         ("u", &a.u, &b.u),
@@ -48,8 +49,11 @@ fn assert_same(a: &Snapshot, b: &Snapshot, what: &str) {
         ("n_sum", &a.n_sum, &b.n_sum),
         ("p", &a.p, &b.p),
         ("e", &a.e, &b.e),
-    ];
-    for (name, x, y) in fields {
+    ]
+}
+
+fn assert_same(a: &Snapshot, b: &Snapshot, what: &str) {
+    for (name, x, y) in fields(a, b) {
         assert_eq!(x.len(), y.len());
         for (i, (p, q)) in x.iter().zip(y.iter()).enumerate() {
             assert_eq!(p.to_bits(), q.to_bits(), "{what}: {name}[{i}]: {p} vs {q}");
@@ -95,15 +99,8 @@ fn pipelined_and_apart_sweeps_agree_to_roundoff() {
         sim.snapshot()
     };
     let (a, b) = (run(true), run(false));
-    let fields: [(&str, &Vec<f64>, &Vec<f64>); 5] = [
-        ("u", &a.u, &b.u),
-        ("v", &a.v, &b.v),
-        ("rho", &a.rho, &b.rho),
-        ("p", &a.p, &b.p),
-        ("e", &a.e, &b.e),
-    ];
     let mut differ = 0;
-    for (name, x, y) in fields {
+    for (name, x, y) in fields(&a, &b) {
         let range = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         for (i, (p, q)) in x.iter().zip(y.iter()).enumerate() {
             assert!(

@@ -44,8 +44,9 @@ pub(super) mod role {
     pub const IDLE: u8 = 3;
 }
 
-/// The pairs of the last neighbour pass that the pair pass walks: for each particle `i`, its
-/// neighbours `j > i` (at least one of the two a fluid particle), in slabs of `cap` entries.
+/// The listed pairs that do not go through a sweep's ring (those of deferred bands, and all
+/// when the passes run apart): for each particle `i`, its neighbours `j > i` (at least one of
+/// the two a fluid particle), in slabs of `cap` entries.
 #[derive(Debug, Default)]
 struct NeighbourLists {
     cap: usize,
@@ -256,7 +257,7 @@ thread_local! {
 /// What every chunk of a sweep shares.
 struct ChunkCtx<'a, V> {
     walk: Walk<'a, V>,
-    pairs: PairKernel,
+    kernel: PairKernel,
     /// Chunk `c` holds the particles `bounds[c]..bounds[c + 1]`.
     bounds: &'a [usize],
     /// The bands (see `bands`): a pair's partner lies in its band or the next.
@@ -264,6 +265,8 @@ struct ChunkCtx<'a, V> {
     n: &'a [f64],
     cap: usize,
     want_omega: bool,
+    /// Whether the pair terms run (else the sums alone).
+    pairs: bool,
 }
 
 impl<'a, V: Vector> ChunkCtx<'a, V> {
@@ -319,20 +322,21 @@ struct Chunk<'w, V> {
 impl<V: Vector> Chunk<'_, V> {
     /// The sums, the per-particle terms and the pairs that need nothing of later chunks. The
     /// lists of the pairs run here pass through `ring` (a few rows of particles' worth, so
-    /// they stay in cache); those of the deferred bands go to the slabs.
+    /// they stay in cache); those of the deferred bands go to the slabs (as all do when the
+    /// sweep takes the sums alone, and no pair runs).
     fn main(mut self, ring: &mut Ring) {
         let (s, e) = (self.range.start, self.range.end);
         let p_end = if self.defer_last { self.last_start } else { e };
         let mut p_next = if self.defer_first { self.first_end } else { s };
         ring.reset();
         for k in s..e {
-            if k < p_next || k >= p_end {
+            if !self.ctx.pairs || k < p_next || k >= p_end {
                 self.sums(k);
             } else {
                 self.sums_into(k, ring);
             }
             if !(self.defer_first && k < self.first_end) {
-                self.finish(k);
+                self.complete(k);
             }
             while let Some(&(start, count, last)) = ring.pending.front()
                 && last as usize <= k
@@ -345,14 +349,14 @@ impl<V: Vector> Chunk<'_, V> {
         if !self.defer_last {
             // An odd chunk completes the sums of the next (even) chunk's first band.
             for k in e..self.next_first_end {
-                self.finish(k);
+                self.complete(k);
             }
         }
         while let Some((start, count, _)) = ring.pending.pop_front() {
             self.pairs_from(p_next, ring, start as usize, count as usize);
             p_next += 1;
         }
-        debug_assert_eq!(p_next, p_end);
+        debug_assert!(!self.ctx.pairs || p_next == p_end);
     }
 
     /// The neighbour sums of `i`, its list into `ring`.
@@ -360,16 +364,14 @@ impl<V: Vector> Chunk<'_, V> {
     fn sums_into(&mut self, i: usize, ring: &mut Ring) {
         let cap = self.ctx.cap;
         let start = ring.room(cap);
-        let li = i - self.base;
-        let (nacc, (_, (_, (_, (counts, _))))) = &mut self.w;
+        let slots = start..start + cap;
         let out = (
-            &mut ring.j[start..start + cap],
-            &mut ring.w_i[start..start + cap],
-            &mut ring.w_j[start..start + cap],
+            &mut ring.j[slots.clone()],
+            &mut ring.w_i[slots.clone()],
+            &mut ring.w_j[slots],
         );
-        let count = self.ctx.walk.particle(i, (&mut **nacc, self.base), out);
-        counts[li] = count as u32;
-        let kept = count.min(cap);
+        let (nacc, (_, (_, (_, (counts, _))))) = &mut self.w;
+        let kept = walk(self.ctx, self.base, (nacc, counts), i, out).min(cap);
         let last = if kept == 0 {
             i
         } else {
@@ -380,6 +382,7 @@ impl<V: Vector> Chunk<'_, V> {
             .push_back((start as u32, kept as u32, last as u32));
     }
 
+    /// The pairs of `i` from its list in `ring`.
     #[inline(always)]
     fn pairs_from(&mut self, i: usize, ring: &Ring, start: usize, count: usize) {
         let list = List {
@@ -387,13 +390,8 @@ impl<V: Vector> Chunk<'_, V> {
             w_i: &ring.w_i[start..start + count],
             w_j: &ring.w_j[start..start + count],
         };
-        let base = self.base;
         let (_, (_, (_, (_, (_, (_, (_, (packed, acc)))))))) = &mut self.w;
-        let sum = self
-            .ctx
-            .pairs
-            .run(packed, i, list, (&mut **acc, base), self.ctx.walk.avx2);
-        acc[i - base].add(&sum);
+        pair_terms(self.ctx, self.base, packed, acc, i, list);
     }
 
     /// The neighbour sums of a one-band chunk when the passes run apart; an odd band (the
@@ -406,11 +404,11 @@ impl<V: Vector> Chunk<'_, V> {
         let (s, e) = (self.range.start, self.range.end);
         if !self.even {
             for k in s..self.next_first_end {
-                self.finish(k);
+                self.complete(k);
             }
         } else if s == 0 {
             for k in s..e {
-                self.finish(k);
+                self.complete(k);
             }
         }
     }
@@ -436,6 +434,7 @@ impl<V: Vector> Chunk<'_, V> {
         }
     }
 
+    /// The neighbour sums of `i`, its list into its slab.
     #[inline(always)]
     fn sums(&mut self, i: usize) {
         let (li, cap) = (i - self.base, self.ctx.cap);
@@ -446,11 +445,12 @@ impl<V: Vector> Chunk<'_, V> {
             &mut wis.data[slab.clone()],
             &mut wjs.data[slab],
         );
-        counts[li] = self.ctx.walk.particle(i, (&mut **nacc, self.base), out) as u32;
+        walk(self.ctx, self.base, (nacc, counts), i, out);
     }
 
+    /// Particle `i`'s sums are complete: its `n_sum`, `Omega` and pressure term.
     #[inline(always)]
-    fn finish(&mut self, i: usize) {
+    fn complete(&mut self, i: usize) {
         let li = i - self.base;
         let (nacc, (_, (_, (_, (_, (n_sum, (omega, (packed, _)))))))) = &mut self.w;
         if self.ctx.walk.roles[i] <= role::NEAR {
@@ -472,22 +472,50 @@ impl<V: Vector> Chunk<'_, V> {
         li * cap..li * cap + count
     }
 
+    /// The pairs of `i` from its list in its slab.
     #[inline(always)]
     fn pairs(&mut self, i: usize) {
         let slab = self.listed(i);
-        let base = self.base;
         let (_, (js, (wis, (wjs, (_, (_, (_, (packed, acc)))))))) = &mut self.w;
         let list = List {
             j: &js.data[slab.clone()],
             w_i: &wis.data[slab.clone()],
             w_j: &wjs.data[slab],
         };
-        let sum = self
-            .ctx
-            .pairs
-            .run(packed, i, list, (&mut **acc, base), self.ctx.walk.avx2);
-        acc[i - base].add(&sum);
+        pair_terms(self.ctx, self.base, packed, acc, i, list);
     }
+}
+
+/// The walk of particle `i` (window from particle `base`): its sums into `nacc`, its count into
+/// `counts`, its list into `out`; returns the count.
+#[inline(always)]
+fn walk<V: Vector>(
+    ctx: &ChunkCtx<V>,
+    base: usize,
+    (nacc, counts): (&mut [[f64; 2]], &mut [u32]),
+    i: usize,
+    out: (&mut [u32], &mut [f64], &mut [f64]),
+) -> usize {
+    let count = ctx.walk.particle(i, (nacc, base), out);
+    counts[i - base] = count as u32;
+    count
+}
+
+/// The pair terms of particle `i`'s `list`: the partners' shares into `acc`, its own added to
+/// `acc[i]` (windows from particle `base`).
+#[inline(always)]
+fn pair_terms<V: Vector>(
+    ctx: &ChunkCtx<V>,
+    base: usize,
+    packed: &[Packed<V>],
+    acc: &mut [Acc<V>],
+    i: usize,
+    list: List,
+) {
+    let sum = ctx
+        .kernel
+        .run(packed, i, list, (&mut *acc, base), ctx.walk.avx2);
+    acc[i - base].add(&sum);
 }
 
 /// What the neighbour walk of one particle reads (`Simulation::sweep`).
@@ -709,9 +737,9 @@ impl<V: Vector> Simulation<V> {
             value: format!("particle {} ({})", b.particle, b.phase),
             allowed: format!("the initial state is not admissible: {}", b.what),
         };
-        // The sweep's pair sums are discarded here: only `n_sum` is wanted.
+        // The neighbour sums alone (its pressure terms need the packed state).
         sim.pack().map_err(refused)?;
-        sim.sweep(false);
+        sim.sweep(false, false);
         sim.n.copy_from_slice(&sim.n_sum);
         sim.evaluate().map_err(refused)?;
         sim.initial = sim.totals();
@@ -870,41 +898,46 @@ impl<V: Vector> Simulation<V> {
     }
 
     /// The neighbour pass (`n_sum`, and `Omega` when `want_omega`), the pressure terms that
-    /// follow from it, and the pair pass, in one sweep over the particles: each particle's
-    /// pairs run a band or so behind its neighbour sums, once the `Omega` of every partner is
-    /// complete, so its list is read back from cache rather than memory (see `Chunk`).
-    fn sweep(&mut self, want_omega: bool) {
+    /// follow from it, and (with `pairs`) the pair pass, in one sweep over the particles: each
+    /// particle's pairs run a band or so behind its neighbour sums, once the `Omega` of every
+    /// partner is complete, so its list is read back from cache rather than memory (see
+    /// `Chunk`).
+    fn sweep(&mut self, want_omega: bool, pairs: bool) {
         let np = self.x.len();
         let par = self.par();
         self.grid.bands(BAND_MIN_PARTICLES, &mut self.bounds);
-        // Chunks of whole bands, fixed by the particles alone (not the thread count), of
-        // about equal work: a fluid particle has all its pairs, twice as dear where it moves
-        // (its pairs with approaching partners take the dissipation terms), a boundary one
-        // next to the fluid about half, one further out only its sums.
-        let (roles, packed) = (&self.role, &self.packed);
-        let work = |s: usize, e: usize| {
-            let cost = |i: usize| match roles[i] {
-                role::FLUID => {
-                    let p = &packed[i];
-                    if p.v.norm2() > 1e-16 * p.c * p.c {
-                        8
-                    } else {
-                        4
-                    }
-                }
-                role::NEAR => 2,
-                role::HALO => 1,
-                _ => 0,
-            };
-            (s..e).map(cost).sum::<usize>()
-        };
-        bands::group(&self.bounds, CHUNK_BANDS, work, &mut self.chunk_bounds);
         // With fewer bands, chunks would be too few or too thin (their pairs mostly deferred)
         // to share the work out: the passes run apart instead, band by band.
         let piped = self.pipelined && self.bounds.len() > MIN_PIPED_BANDS;
+        if piped {
+            // Chunks of whole bands, fixed by the particles alone (not the thread count), of
+            // about equal work: a fluid particle has all its pairs, twice as dear where it
+            // moves (its pairs with approaching partners take the dissipation terms), a
+            // boundary one next to the fluid about half, one further out only its sums.
+            let (roles, packed) = (&self.role, &self.packed);
+            let work = |s: usize, e: usize| {
+                let cost = |i: usize| match roles[i] {
+                    role::FLUID => {
+                        let p = &packed[i];
+                        if p.v.norm2() > 1e-16 * p.c * p.c {
+                            8
+                        } else {
+                            4
+                        }
+                    }
+                    role::NEAR => 2,
+                    role::HALO => 1,
+                    _ => 0,
+                };
+                (s..e).map(cost).sum::<usize>()
+            };
+            bands::group(&self.bounds, CHUNK_BANDS, work, &mut self.chunk_bounds);
+        }
         let mut acc = std::mem::take(&mut self.acc);
         loop {
-            self.init_acc(&mut acc);
+            if pairs {
+                self.init_acc(&mut acc);
+            }
             let lists = &mut self.lists;
             let cap = lists.cap.max(1);
             lists.j.resize(np * cap, 0);
@@ -925,7 +958,7 @@ impl<V: Vector> Simulation<V> {
             .check();
             let ctx = ChunkCtx {
                 walk,
-                pairs: PairKernel::new(&self.params, self.setup.mass_flux_between_phases),
+                kernel: PairKernel::new(&self.params, self.setup.mass_flux_between_phases),
                 bounds: if piped {
                     &self.chunk_bounds
                 } else {
@@ -935,6 +968,7 @@ impl<V: Vector> Simulation<V> {
                 n: &self.n,
                 cap,
                 want_omega,
+                pairs,
             };
             macro_rules! window {
                 () => {
@@ -980,21 +1014,25 @@ impl<V: Vector> Simulation<V> {
                 let chunk_bounds = &self.chunk_bounds;
                 bands::phase(window!(), chunk_bounds, 0, par, &main);
                 bands::phase(window!(), chunk_bounds, 1, par, &main);
-                bands::phase(window!(), chunk_bounds, 0, par, &deferred);
+                if pairs {
+                    bands::phase(window!(), chunk_bounds, 0, par, &deferred);
+                }
             } else {
                 // Each band a chunk: the sums of the even bands, then of the odd ones (which
                 // complete their own and the next band's), then the pairs likewise.
                 let sums = |b: usize, base: usize, w: SweepWindow<'_, V>| {
                     ctx.chunk(b, base, w).sums_apart()
                 };
-                let pairs = |b: usize, base: usize, w: SweepWindow<'_, V>| {
+                let pair_task = |b: usize, base: usize, w: SweepWindow<'_, V>| {
                     ctx.chunk(b, base, w).pairs_apart()
                 };
                 let bounds = &self.bounds;
                 bands::phase(window!(), bounds, 0, par, &sums);
                 bands::phase(window!(), bounds, 1, par, &sums);
-                bands::phase(window!(), bounds, 0, par, &pairs);
-                bands::phase(window!(), bounds, 1, par, &pairs);
+                if pairs {
+                    bands::phase(window!(), bounds, 0, par, &pair_task);
+                    bands::phase(window!(), bounds, 1, par, &pair_task);
+                }
             }
             let most = lists.count.iter().copied().max().unwrap_or(0) as usize;
             if most <= cap {
@@ -1107,7 +1145,7 @@ impl<V: Vector> Simulation<V> {
         let grad_h = self.setup.grad_h;
         let par = self.par();
         // Without grad-h every Omega stays 1.
-        self.sweep(grad_h);
+        self.sweep(grad_h, true);
         let bad_omega = |o: &f64| !(o.is_finite() && *o > 0.0);
         let any_bad = grad_h
             && if par {

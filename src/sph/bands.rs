@@ -114,16 +114,32 @@ pub fn chunks<W: Window>(
     par: bool,
     task: &(impl Fn(usize, W) + Sync),
 ) {
+    reduce(out, start, len, min, par, task, &|(), ()| ());
+}
+
+/// `chunks` whose tasks return partial results, combined pairwise as `merge(left, right)`
+/// along the halving that splits the particles. The chunks depend on `len`, `min` and `par`
+/// alone, never on the thread count, so a sum taken this way has the same bits on any
+/// number of threads.
+pub fn reduce<W: Window, R: Send>(
+    out: W,
+    start: usize,
+    len: usize,
+    min: usize,
+    par: bool,
+    task: &(impl Fn(usize, W) -> R + Sync),
+    merge: &(impl Fn(R, R) -> R + Sync),
+) -> R {
     if !par || len < 2 * min {
-        task(start, out);
-        return;
+        return task(start, out);
     }
     let mid = len / 2;
     let (left, right) = out.split(mid);
-    join(
-        || chunks(left, start, mid, min, par, task),
-        || chunks(right, start + mid, len - mid, min, par, task),
+    let (a, b) = join(
+        || reduce(left, start, mid, min, par, task, merge),
+        || reduce(right, start + mid, len - mid, min, par, task, merge),
     );
+    merge(a, b)
 }
 
 /// Groups the bands of `bounds` into chunks of whole bands for a phase scatter over chunks:

@@ -52,7 +52,7 @@ impl CellGrid {
     pub fn build<V: Vector>(&mut self, x: &[V], h: &[f64], cutoff: f64) {
         debug_assert_eq!(x.len(), h.len());
         let ok = |h: f64| h.is_finite() && h > 0.0;
-        let h_max = h.iter().copied().filter(|&h| ok(h)).fold(0.0, f64::max);
+        let (bbox, h_max) = extent(x, h);
         // Cells for a typical h (the 90th percentile of a fixed sample): most cells then reach
         // two cells, and only those near larger h reach further.
         let mut sample = std::mem::take(&mut self.cell_h2);
@@ -74,7 +74,7 @@ impl CellGrid {
         let cell_size =
             (cutoff * h_typ / Self::REACH as f64).max(cutoff * h_max / Self::MAX_REACH as f64);
         self.last = (cell_size, h_max);
-        self.build_sized(x, h, cutoff, cell_size, h_max);
+        self.build_sized(x, h, cutoff, cell_size, (bbox, h_max));
     }
 
     /// The grid of the same particles after they were permuted into its `order`: the cells
@@ -105,35 +105,9 @@ impl CellGrid {
         h: &[f64],
         cutoff: f64,
         cell_size: f64,
-        h_max: f64,
+        ((mut lo, mut hi), h_max): (([f64; 2], [f64; 2]), f64),
     ) {
         let d = V::DIM;
-        let bbox = |(mut lo, mut hi): ([f64; 2], [f64; 2]), p: &V| {
-            for k in 0..d {
-                let c = p.get(k);
-                lo[k] = lo[k].min(c);
-                hi[k] = hi[k].max(c);
-            }
-            (lo, hi)
-        };
-        let empty = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-        // Minima and maxima: the same in any order.
-        let (mut lo, mut hi) = if x.len() >= PAR_CELLS {
-            x.par_iter()
-                .with_min_len(PAR_CELLS)
-                .fold(|| empty, bbox)
-                .reduce(
-                    || empty,
-                    |a, b| {
-                        let m = |f: fn(f64, f64) -> f64, u: [f64; 2], v: [f64; 2]| {
-                            [f(u[0], v[0]), f(u[1], v[1])]
-                        };
-                        (m(f64::min, a.0, b.0), m(f64::max, a.1, b.1))
-                    },
-                )
-        } else {
-            x.iter().fold(empty, bbox)
-        };
         if x.is_empty() {
             lo = [0.0; 2];
             hi = [0.0; 2];
@@ -210,8 +184,7 @@ impl CellGrid {
         let mut tmp = std::mem::take(&mut self.cell_h2);
         dilate(self.dims, &mut cell_h, &mut tmp, far, 0.0, f64::max);
         self.cell_h2 = tmp;
-        self.reach.clear();
-        self.reach.extend(cell_h.iter().map(|&hc| {
+        let reach = |&hc: &f64| {
             let need = cutoff * hc;
             let mut r = ((need / size).ceil() as usize).clamp(1, Self::MAX_REACH);
             // `ceil` of a quotient that rounded up (R h / (R h / 2) may come out above 2).
@@ -219,8 +192,15 @@ impl CellGrid {
                 r -= 1;
             }
             r as u8
-        }));
-        self.max_reach = self.reach.iter().copied().max().unwrap_or(1) as usize;
+        };
+        self.reach.clear();
+        if ncell >= PAR_CELLS {
+            self.reach.par_extend(cell_h.par_iter().map(reach));
+            self.max_reach = self.reach.par_iter().copied().max().unwrap_or(1) as usize;
+        } else {
+            self.reach.extend(cell_h.iter().map(reach));
+            self.max_reach = self.reach.iter().copied().max().unwrap_or(1) as usize;
+        }
         self.cell_h = cell_h;
     }
 
@@ -339,6 +319,38 @@ impl CellGrid {
 
 /// `v[c] = op` over the cells within `r` of `c` (a box, separably: along rows, then across
 /// them; each output row on its own, in parallel for large grids).
+/// The bounding box of `x` and the largest admissible (finite, positive) `h`, in one pass:
+/// minima and maxima, the same in any order.
+fn extent<V: Vector>(x: &[V], h: &[f64]) -> (([f64; 2], [f64; 2]), f64) {
+    type Extent = ([f64; 2], [f64; 2], f64);
+    let add = |(mut lo, mut hi, mut h_max): Extent, (p, &h): (&V, &f64)| {
+        for k in 0..V::DIM {
+            let c = p.get(k);
+            lo[k] = lo[k].min(c);
+            hi[k] = hi[k].max(c);
+        }
+        if h.is_finite() && h > 0.0 {
+            h_max = h_max.max(h);
+        }
+        (lo, hi, h_max)
+    };
+    let empty = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2], 0.0);
+    let merge = |a: Extent, b: Extent| {
+        let m = |f: fn(f64, f64) -> f64, u: [f64; 2], v: [f64; 2]| [f(u[0], v[0]), f(u[1], v[1])];
+        (m(f64::min, a.0, b.0), m(f64::max, a.1, b.1), a.2.max(b.2))
+    };
+    let (lo, hi, h_max) = if x.len() >= PAR_CELLS {
+        x.par_iter()
+            .zip(h.par_iter())
+            .with_min_len(PAR_CELLS)
+            .fold(|| empty, add)
+            .reduce(|| empty, merge)
+    } else {
+        x.iter().zip(h).fold(empty, add)
+    };
+    ((lo, hi), h_max)
+}
+
 fn dilate<T: Copy + Send + Sync>(
     dims: [usize; 2],
     v: &mut [T],
@@ -409,7 +421,7 @@ mod tests {
         // The same cells as a grid built afresh from the sorted particles.
         let mut fresh = CellGrid::default();
         let (size, h_max) = g.last;
-        fresh.build_sized(&x, &h, cutoff, size, h_max);
+        fresh.build_sized(&x, &h, cutoff, size, (extent(&x, &h).0, h_max));
         assert_eq!(
             (&g.cell_start, &g.cell_of, &g.order, &g.reach),
             (

@@ -328,6 +328,7 @@ impl<V: Vector> Chunk<'_, V> {
         let (s, e) = (self.range.start, self.range.end);
         let p_end = if self.defer_last { self.last_start } else { e };
         let mut p_next = if self.defer_first { self.first_end } else { s };
+        self.zero_sums();
         ring.reset();
         for k in s..e {
             if !self.ctx.pairs || k < p_next || k >= p_end {
@@ -370,6 +371,7 @@ impl<V: Vector> Chunk<'_, V> {
             &mut ring.w_i[slots.clone()],
             &mut ring.w_j[slots],
         );
+        self.start_pairs(i);
         let (nacc, (_, (_, (_, (counts, _))))) = &mut self.w;
         let kept = walk(self.ctx, self.base, (nacc, counts), i, out).min(cap);
         let last = if kept == 0 {
@@ -398,6 +400,7 @@ impl<V: Vector> Chunk<'_, V> {
     /// second of its particles' contributors) then completes itself and the next band, and
     /// the first band completes itself.
     fn sums_apart(mut self) {
+        self.zero_sums();
         for k in self.range.clone() {
             self.sums(k);
         }
@@ -437,6 +440,7 @@ impl<V: Vector> Chunk<'_, V> {
     /// The neighbour sums of `i`, its list into its slab.
     #[inline(always)]
     fn sums(&mut self, i: usize) {
+        self.start_pairs(i);
         let (li, cap) = (i - self.base, self.ctx.cap);
         let (nacc, (js, (wis, (wjs, (counts, _))))) = &mut self.w;
         let slab = li * cap..(li + 1) * cap;
@@ -446,6 +450,31 @@ impl<V: Vector> Chunk<'_, V> {
             &mut wjs.data[slab],
         );
         walk(self.ctx, self.base, (nacc, counts), i, out);
+    }
+
+    /// Zeroes the neighbour sums of the window (a phase-0 chunk and the next): the first
+    /// sums any of its particles receive come from this chunk, as the chunks before run in
+    /// the same phase or later. Done here, while the chunk is about to be walked, rather
+    /// than in a pass of its own over every particle.
+    fn zero_sums(&mut self) {
+        if self.even {
+            self.w.0.fill([0.0; 2]);
+        }
+    }
+
+    /// Starts particle `i`'s pair sums, as its walk begins: no pair term reaches `i` before
+    /// (a pair runs once the sums, and so the walks, of both its particles are complete).
+    /// Zero, with the signal speed's floor `2 c_i`.
+    #[inline(always)]
+    fn start_pairs(&mut self, i: usize) {
+        if self.ctx.pairs {
+            let li = i - self.base;
+            let (_, (_, (_, (_, (_, (_, (_, (packed, acc)))))))) = &mut self.w;
+            acc[li] = Acc {
+                vsig_max: 2.0 * packed[li].c,
+                ..Acc::default()
+            };
+        }
     }
 
     /// Particle `i`'s sums are complete: its `n_sum`, `Omega` and pressure term.
@@ -516,6 +545,44 @@ fn pair_terms<V: Vector>(
         .kernel
         .run(packed, i, list, (&mut *acc, base), ctx.walk.avx2);
     acc[i - base].add(&sum);
+}
+
+/// What the pass after a sweep gathers over the particles (`Simulation::evaluate`): the first
+/// particle with a bad `Omega` and with a non-finite rate (`usize::MAX` if none), the pair
+/// count, the largest `vsig / h`, the smallest `sqrt(h / |a|)` of the fluid and the force on
+/// the walls. Maxima, minima and integer sums are the same in any order; the wall force is
+/// summed along `bands::reduce`'s fixed halving.
+struct Post<V> {
+    bad_omega: usize,
+    bad_rate: usize,
+    pairs: u64,
+    rate_max: f64,
+    force_min: f64,
+    wall: V,
+}
+
+impl<V: Vector> Post<V> {
+    fn new() -> Self {
+        Post {
+            bad_omega: usize::MAX,
+            bad_rate: usize::MAX,
+            pairs: 0,
+            rate_max: 0.0,
+            force_min: f64::INFINITY,
+            wall: V::default(),
+        }
+    }
+
+    fn merge(a: Self, b: Self) -> Self {
+        Post {
+            bad_omega: a.bad_omega.min(b.bad_omega),
+            bad_rate: a.bad_rate.min(b.bad_rate),
+            pairs: a.pairs + b.pairs,
+            rate_max: a.rate_max.max(b.rate_max),
+            force_min: a.force_min.min(b.force_min),
+            wall: a.wall + b.wall,
+        }
+    }
 }
 
 /// What the neighbour walk of one particle reads (`Simulation::sweep`).
@@ -934,19 +1001,17 @@ impl<V: Vector> Simulation<V> {
             bands::group(&self.bounds, CHUNK_BANDS, work, &mut self.chunk_bounds);
         }
         let mut acc = std::mem::take(&mut self.acc);
+        acc.resize(np, Acc::default());
         loop {
-            if pairs {
-                self.init_acc(&mut acc);
-            }
             let lists = &mut self.lists;
             let cap = lists.cap.max(1);
             lists.j.resize(np * cap, 0);
             lists.w_i.resize(np * cap, 0.0);
             lists.w_j.resize(np * cap, 0.0);
             lists.count.resize(np, 0);
+            // Zeroed chunk by chunk (`Chunk::zero_sums`), and the pair sums started particle
+            // by particle (`Chunk::start_pairs`).
             self.nacc.resize(np, [0.0; 2]);
-            let zero = |_: usize, a: &mut [[f64; 2]]| a.fill([0.0; 2]);
-            bands::chunks(&mut self.nacc[..], 0, np, PARALLEL_CHUNK, par, &zero);
             let walk = Walk {
                 kernel: self.kernel,
                 grid: &self.grid,
@@ -1075,36 +1140,29 @@ impl<V: Vector> Simulation<V> {
             };
             (packed, at)
         };
-        self.packed.resize(x.len(), Packed::default());
-        self.at.resize(x.len(), AtH::default());
-        if self.x.len() >= PARALLEL_MIN_PARTICLES {
-            self.packed
-                .par_iter_mut()
-                .zip(self.at.par_iter_mut())
-                .enumerate()
-                .with_min_len(PARALLEL_CHUNK)
-                .for_each(|(i, (p, at))| (*p, *at) = one(i));
-        } else {
-            for (i, (p, at)) in self.packed.iter_mut().zip(&mut self.at).enumerate() {
-                (*p, *at) = one(i);
-            }
-        }
         // The first inadmissible particle, in a fixed order.
         let bad = |p: &Packed<V>| {
             !(p.n.is_finite() && p.n > 0.0 && p.e.is_finite() && p.c.is_finite() && p.c > 0.0)
                 || !p.x.is_finite()
                 || !p.v.is_finite()
         };
-        let any_bad = if self.par() {
-            self.packed.par_iter().with_min_len(PARALLEL_CHUNK).any(bad)
-        } else {
-            self.packed.iter().any(bad)
+        let task = |s: usize, (packed, at): (&mut [Packed<V>], &mut [AtH])| {
+            let mut first = usize::MAX;
+            for (k, (p, at)) in packed.iter_mut().zip(at).enumerate() {
+                (*p, *at) = one(s + k);
+                if first == usize::MAX && bad(p) {
+                    first = s + k;
+                }
+            }
+            first
         };
-        let bad = if any_bad {
-            self.packed.iter().position(bad)
-        } else {
-            None
-        };
+        let np = x.len();
+        self.packed.resize(np, Packed::default());
+        self.at.resize(np, AtH::default());
+        let window = (&mut self.packed[..], &mut self.at[..]);
+        let par = np >= PARALLEL_MIN_PARTICLES;
+        let first = bands::reduce(window, 0, np, PARALLEL_CHUNK, par, &task, &usize::min);
+        let bad = (first < np).then_some(first);
         if let Some(i) = bad {
             let p = self.packed[i];
             let eos = phases[self.phase[i] as usize].1;
@@ -1146,85 +1204,67 @@ impl<V: Vector> Simulation<V> {
         let par = self.par();
         // Without grad-h every Omega stays 1.
         self.sweep(grad_h, true);
-        let bad_omega = |o: &f64| !(o.is_finite() && *o > 0.0);
-        let any_bad = grad_h
-            && if par {
-                self.omega.par_iter().any(bad_omega)
-            } else {
-                self.omega.iter().any(bad_omega)
-            };
-        if any_bad && let Some(i) = self.omega.iter().position(bad_omega) {
-            let omega = self.omega[i];
-            return Err(self.blow_up(i, format!("grad-h factor Omega = {omega:e} <= 0")));
-        }
+        // One pass over the particles: the rates, the checks and every reduction.
         let mut a = std::mem::take(&mut self.a);
         let mut ndot = std::mem::take(&mut self.ndot);
         let mut edot = std::mem::take(&mut self.edot);
-        let rates = a.iter_mut().zip(ndot.iter_mut().zip(edot.iter_mut()));
-        let finish = |(i, (a, (ndot, edot))): (usize, (&mut V, (&mut f64, &mut f64)))| {
-            (*a, *ndot, *edot) = self.finish(i);
+        let np = self.x.len();
+        a.resize(np, V::default());
+        ndot.resize(np, 0.0);
+        edot.resize(np, 0.0);
+        let post = {
+            let this = &*self;
+            let task = |s: usize, (a, (ndot, edot)): (&mut [V], (&mut [f64], &mut [f64]))| {
+                let mut r = Post::<V>::new();
+                for k in 0..a.len() {
+                    let i = s + k;
+                    let omega = this.omega[i];
+                    if grad_h && !(omega.is_finite() && omega > 0.0) {
+                        r.bad_omega = r.bad_omega.min(i);
+                    }
+                    let (ai, ni, ei) = this.finish(i);
+                    if !(ai.is_finite() && ni.is_finite() && ei.is_finite()) {
+                        r.bad_rate = r.bad_rate.min(i);
+                    }
+                    (ndot[k], edot[k]) = (ni, ei);
+                    let (acc, h) = (&this.acc[i], this.h[i]);
+                    r.pairs += acc.pairs as u64;
+                    r.rate_max = r.rate_max.max(acc.vsig_max / h);
+                    if this.boundary[i] {
+                        // Held at rest: the force it felt goes to the walls' budget.
+                        r.wall += ai * this.m[i];
+                        a[k] = V::default();
+                    } else {
+                        a[k] = ai;
+                        // `dt <= C sqrt(h / |a|)` over the fluid.
+                        let an = ai.norm2().sqrt();
+                        if an > 0.0 {
+                            r.force_min = r.force_min.min((h / an).sqrt());
+                        }
+                    }
+                }
+                r
+            };
+            let window = (&mut a[..], (&mut ndot[..], &mut edot[..]));
+            bands::reduce(window, 0, np, PARALLEL_CHUNK, par, &task, &Post::merge)
         };
-        if self.par() {
-            let rates = a
-                .par_iter_mut()
-                .zip(ndot.par_iter_mut().zip(edot.par_iter_mut()));
-            rates
-                .enumerate()
-                .with_min_len(PARALLEL_CHUNK)
-                .for_each(finish);
-        } else {
-            rates.enumerate().for_each(finish);
-        }
         (self.a, self.ndot, self.edot) = (a, ndot, edot);
-        let bad =
-            |((a, n), e): ((&V, &f64), &f64)| !(a.is_finite() && n.is_finite() && e.is_finite());
-        let any_bad = if par {
-            let it = self
-                .a
-                .par_iter()
-                .zip(self.ndot.par_iter())
-                .zip(self.edot.par_iter());
-            it.with_min_len(PARALLEL_CHUNK).any(bad)
-        } else {
-            self.a.iter().zip(&self.ndot).zip(&self.edot).any(bad)
-        };
-        if any_bad && let Some(i) = self.a.iter().zip(&self.ndot).zip(&self.edot).position(bad) {
-            return Err(self.blow_up(i, "non-finite rate of change".into()));
+        if post.bad_omega < np {
+            let i = post.bad_omega;
+            let omega = self.omega[i];
+            return Err(self.blow_up(i, format!("grad-h factor Omega = {omega:e} <= 0")));
         }
-        // The wall force in particle order (a sum: kept serial for a fixed order); pair counts
-        // are integers.
-        let mut wall = V::default();
-        for i in 0..self.x.len() {
-            if self.boundary[i] {
-                wall += self.a[i] * self.m[i];
-                self.a[i] = V::default();
-            }
+        if post.bad_rate < np {
+            return Err(self.blow_up(post.bad_rate, "non-finite rate of change".into()));
         }
-        let pairs: u64 = if par {
-            self.acc.par_iter().map(|s| s.pairs as u64).sum()
-        } else {
-            self.acc.iter().map(|s| s.pairs as u64).sum()
+        self.pairs_last = post.pairs;
+        self.wall_force = post.wall;
+        self.rate_max = post.rate_max;
+        self.dt_next = match self.dt_policy {
+            DtPolicy::Fixed(dt) => dt,
+            DtPolicy::Cfl(c) => (c / post.rate_max).min(c * post.force_min),
         };
-        self.pairs_last = pairs;
-        self.wall_force = wall;
-        self.choose_dt();
         Ok(())
-    }
-
-    /// The pair sums before the pair terms: zero, with the signal speed's floor `2 c_i`.
-    fn init_acc(&self, acc: &mut Vec<Acc<V>>) {
-        let packed = &self.packed;
-        acc.resize(packed.len(), Acc::default());
-        let init = |s: usize, acc: &mut [Acc<V>]| {
-            for (a, p) in acc.iter_mut().zip(&packed[s..]) {
-                *a = Acc {
-                    vsig_max: 2.0 * p.c,
-                    ..Acc::default()
-                };
-            }
-        };
-        let np = packed.len();
-        bands::chunks(&mut acc[..], 0, np, PARALLEL_CHUNK, self.par(), &init);
     }
 
     /// `(a_i, ndot_i, edot_i)` from the pair sums of particle `i`.
@@ -1239,50 +1279,6 @@ impl<V: Vector> Simulation<V> {
         }
         let a = s.force * (1.0 / p.m) + s.visc;
         (a, density_rate::n_rate(s.div, self.omega[i], d_i), edot)
-    }
-
-    /// `max_i vsig_i / h_i` (a maximum: the same in any order).
-    fn rate_max(&self) -> f64 {
-        let rate = |(s, &h): (&Acc<V>, &f64)| s.vsig_max / h;
-        if self.par() {
-            let it = self.acc.par_iter().zip(self.h.par_iter());
-            it.with_min_len(PARALLEL_CHUNK)
-                .map(rate)
-                .reduce(|| 0.0, f64::max)
-        } else {
-            self.acc.iter().zip(&self.h).map(rate).fold(0.0, f64::max)
-        }
-    }
-
-    fn choose_dt(&mut self) {
-        let rate_max = self.rate_max();
-        self.rate_max = rate_max;
-        // `dt <= C sqrt(h / |a|)` over the fluid (a minimum: the same in any order).
-        let force = |((a, &h), &b): ((&V, &f64), &bool)| {
-            let a = a.norm2().sqrt();
-            if b || a <= 0.0 {
-                f64::INFINITY
-            } else {
-                (h / a).sqrt()
-            }
-        };
-        let force_dt = if self.par() {
-            let it = self
-                .a
-                .par_iter()
-                .zip(self.h.par_iter())
-                .zip(self.boundary.par_iter());
-            it.with_min_len(PARALLEL_CHUNK)
-                .map(force)
-                .reduce(|| f64::INFINITY, f64::min)
-        } else {
-            let it = self.a.iter().zip(&self.h).zip(&self.boundary);
-            it.map(force).fold(f64::INFINITY, f64::min)
-        };
-        self.dt_next = match self.dt_policy {
-            DtPolicy::Fixed(dt) => dt,
-            DtPolicy::Cfl(c) => (c / rate_max).min(c * force_dt),
-        };
     }
 
     /// One kick-drift-kick step; `n` and `e` are integrated beside `v`, and the rates are

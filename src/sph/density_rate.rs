@@ -3,7 +3,8 @@
 //! With `grad_i W_ij = xhat_ij F_ij`, a pair adds `w_ij F(r_ij, h_i)` to the sum; the same sum
 //! drives the pressure part of the energy equation.
 
-/// The pair's share of `sum_j v_ij . grad_i W_ij(h_i)`.
+/// The pair's share of `sum_j v_ij . grad_i W_ij(h_i)`: `w_ij F_i`, or equally
+/// `s_ij G_i` with `s_ij = v_ij . x_ij = r w_ij` and `G = F / r` (the pair loop's form).
 #[inline(always)]
 pub fn divergence_term(w_ij: f64, f_i: f64) -> f64 {
     w_ij * f_i

@@ -105,20 +105,26 @@ impl PairKernel {
     ) {
         let params = &self.p;
         let dx = pi.x - pj.x;
-        let r2 = dx.norm2();
-        let r = r2.sqrt();
-        let xhat = dx * (1.0 / r);
-        // F = dW/dr = -2 r / h^2 W, from the W the neighbour pass computed.
-        let f_i = -2.0 * r * pi.inv_h2 * w_i;
-        let f_j = -2.0 * r * pj.inv_h2 * w_j;
-        // w_ij = w_ji: both the velocity difference and the direction flip.
-        let w = (pi.v - pj.v).dot(xhat);
-        sum.div += density_rate::divergence_term(w, f_i);
-        o.div += density_rate::divergence_term(w, f_j);
-        let fp = xhat * pressure::force_term(pi.p_term, f_i, pj.p_term, f_j);
+        // F = dW/dr = -2 r / h^2 W, from the W the neighbour pass computed: `F xhat = G dx`
+        // with `G = F / r`, and `w F = s G` with `s = (v_i - v_j) . dx = w r`, so the terms
+        // every pair takes need neither `r` nor `1 / r`.
+        let g_i = -2.0 * pi.inv_h2 * w_i;
+        let g_j = -2.0 * pj.inv_h2 * w_j;
+        // s (and w) are symmetric: both the velocity difference and the separation flip.
+        let s = (pi.v - pj.v).dot(dx);
+        sum.div += density_rate::divergence_term(s, g_i);
+        o.div += density_rate::divergence_term(s, g_j);
+        let fp = dx * pressure::force_term(pi.p_term, g_i, pj.p_term, g_j);
         sum.force += fp;
         o.force -= fp;
-        if w < 0.0 {
+        // The dissipation acts on approaching pairs (w < 0, the sign of s) alone.
+        let mut w = 0.0;
+        if s < 0.0 {
+            let r = dx.norm2().sqrt();
+            let inv_r = 1.0 / r;
+            let xhat = dx * inv_r;
+            w = s * inv_r;
+            let (f_i, f_j) = (g_i * r, g_j * r);
             let fbar = 0.5 * (f_i + f_j);
             let cbar = 0.5 * (pi.c + pj.c);
             if self.flux_on && (self.flux_across || pi.phase == pj.phase) {
@@ -338,70 +344,50 @@ mod x86 {
                     _mm256_sub_epi64(_mm256_cvtepu32_epi64(jv), _mm256_set1_epi64x(base as i64));
                 _mm256_mul_epu32(local, _mm256_set1_epi64x(stride as i64))
             };
-            // Separations, r and 1/r of up to CHUNK pairs ahead: the square roots and
-            // divisions of independent pairs overlap instead of stalling each group.
-            const CHUNK: usize = 32;
-            let mut geo = [[0.0f64; CHUNK]; 4];
-            let (mut chunk_start, mut chunk_end) = (0, 0);
+            // -2 / h_i^2, as the scalar code's `-2.0 * inv_h2` before its product with W.
+            let g_i_of = _mm256_mul_pd(neg2, inv_i);
             while k < groups {
-                if k == chunk_end {
-                    chunk_start = k;
-                    chunk_end = (k + CHUNK).min(groups);
-                    for q in (k..chunk_end).step_by(4) {
-                        let idx = index(q);
-                        let xj = _mm256_i64gather_pd::<8>(fields.add(ox), idx);
-                        let yj = _mm256_i64gather_pd::<8>(fields.add(ox + 1), idx);
-                        let dx = _mm256_sub_pd(xi, xj);
-                        let dy = _mm256_sub_pd(yi, yj);
-                        let r2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
-                        let r = _mm256_sqrt_pd(r2);
-                        let inv_r = _mm256_div_pd(set(1.0), r);
-                        let at = q - k;
-                        _mm256_storeu_pd(geo[0].as_mut_ptr().add(at), dx);
-                        _mm256_storeu_pd(geo[1].as_mut_ptr().add(at), dy);
-                        _mm256_storeu_pd(geo[2].as_mut_ptr().add(at), r);
-                        _mm256_storeu_pd(geo[3].as_mut_ptr().add(at), inv_r);
-                    }
-                }
-                let at = k - chunk_start;
-                let dx = _mm256_loadu_pd(geo[0].as_ptr().add(at));
-                let dy = _mm256_loadu_pd(geo[1].as_ptr().add(at));
-                let r = _mm256_loadu_pd(geo[2].as_ptr().add(at));
-                let inv_r = _mm256_loadu_pd(geo[3].as_ptr().add(at));
                 let idx = index(k);
                 let g = |o: usize| _mm256_i64gather_pd::<8>(fields.add(o), idx);
+                let dx = _mm256_sub_pd(xi, g(ox));
+                let dy = _mm256_sub_pd(yi, g(ox + 1));
                 let (vxj, vyj) = (g(ov), g(ov + 1));
                 let (inv_j, ptj, cj) = (g(ok), g(opt), g(oc));
                 let w_i = _mm256_loadu_pd(wis.as_ptr().add(k));
                 let w_j = _mm256_loadu_pd(wjs.as_ptr().add(k));
-                let (hx, hy) = (_mm256_mul_pd(dx, inv_r), _mm256_mul_pd(dy, inv_r));
-                let m2r = _mm256_mul_pd(neg2, r);
-                let f_i = _mm256_mul_pd(_mm256_mul_pd(m2r, inv_i), w_i);
-                let f_j = _mm256_mul_pd(_mm256_mul_pd(m2r, inv_j), w_j);
-                let w = _mm256_add_pd(
-                    _mm256_mul_pd(_mm256_sub_pd(vxi, vxj), hx),
-                    _mm256_mul_pd(_mm256_sub_pd(vyi, vyj), hy),
+                let g_i = _mm256_mul_pd(g_i_of, w_i);
+                let g_j = _mm256_mul_pd(_mm256_mul_pd(neg2, inv_j), w_j);
+                let s = _mm256_add_pd(
+                    _mm256_mul_pd(_mm256_sub_pd(vxi, vxj), dx),
+                    _mm256_mul_pd(_mm256_sub_pd(vyi, vyj), dy),
                 );
-                let div_i = _mm256_mul_pd(w, f_i);
-                let div_j = _mm256_mul_pd(w, f_j);
+                let div_i = _mm256_mul_pd(s, g_i);
+                let div_j = _mm256_mul_pd(s, g_j);
                 // -(a + b), the sign flipped exactly as the scalar negation does.
                 let fterm = _mm256_xor_pd(
                     set(-0.0),
-                    _mm256_add_pd(_mm256_mul_pd(pti, f_i), _mm256_mul_pd(ptj, f_j)),
+                    _mm256_add_pd(_mm256_mul_pd(pti, g_i), _mm256_mul_pd(ptj, g_j)),
                 );
-                let fx = _mm256_mul_pd(hx, fterm);
-                let fy = _mm256_mul_pd(hy, fterm);
-                let ts = _mm256_sub_pd(
-                    _mm256_add_pd(ci, cj),
-                    _mm256_mul_pd(three, _mm256_min_pd(w, zero)),
-                );
-                let negm = _mm256_cmp_pd::<_CMP_LT_OQ>(w, zero);
+                let fx = _mm256_mul_pd(dx, fterm);
+                let fy = _mm256_mul_pd(dy, fterm);
+                let csum = _mm256_add_pd(ci, cj);
+                let mut ts = csum;
+                let negm = _mm256_cmp_pd::<_CMP_LT_OQ>(s, zero);
                 let any_neg = _mm256_movemask_pd(negm) != 0;
                 // Dissipation: zero in the lanes with w >= 0 (adding +0 changes no sum).
                 let mut flux = zero;
                 let mut visc = [zero; 6];
                 let mut cond = [zero; 2];
                 if any_neg {
+                    // r, 1 / r and w where some pair approaches: zero (w = s / r = 0) in the
+                    // lanes that do not, whose r is never divided by.
+                    let r2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+                    let r = _mm256_sqrt_pd(_mm256_and_pd(negm, r2));
+                    let inv_r = _mm256_and_pd(negm, _mm256_div_pd(set(1.0), r));
+                    let (hx, hy) = (_mm256_mul_pd(dx, inv_r), _mm256_mul_pd(dy, inv_r));
+                    let w = _mm256_mul_pd(s, inv_r);
+                    ts = _mm256_sub_pd(csum, _mm256_mul_pd(three, _mm256_min_pd(w, zero)));
+                    let (f_i, f_j) = (_mm256_mul_pd(g_i, r), _mm256_mul_pd(g_j, r));
                     let fbar = _mm256_mul_pd(half, _mm256_add_pd(f_i, f_j));
                     let cbar = _mm256_mul_pd(half, _mm256_add_pd(ci, cj));
                     let vsig = |a: f64, b: f64| {

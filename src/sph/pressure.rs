@@ -11,7 +11,8 @@ pub fn p_term(p: f64, omega: f64, n: f64) -> f64 {
     p / (omega * n * n)
 }
 
-/// The scalar that multiplies `xhat_ij` in `m_i dv_i/dt`.
+/// The scalar that multiplies `xhat_ij` in `m_i dv_i/dt` (given `F`), or `x_ij` (given
+/// `G = F / r`, as the pair loop passes it).
 #[inline(always)]
 pub fn force_term(p_term_i: f64, f_i: f64, p_term_j: f64, f_j: f64) -> f64 {
     -(p_term_i * f_i + p_term_j * f_j)

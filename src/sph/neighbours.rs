@@ -290,16 +290,20 @@ impl CellGrid {
     }
 
     /// `out[i]`: whether particle `i` has a particle `j` with `marked(j)` within the largest
-    /// reach of cells (a superset of the pairs inside the support).
+    /// reach of cells (a superset of the pairs inside the support). The particles must be in
+    /// cell order (`is_sorted`).
     pub fn near_marked(&mut self, marked: impl Fn(usize) -> bool + Sync, out: &mut Vec<bool>) {
         let ncell = self.dims[0] * self.dims[1];
         let mut cell = std::mem::take(&mut self.cell_mark);
         cell.clear();
-        cell.resize(ncell, false);
-        for (j, &c) in self.cell_of.iter().enumerate() {
-            if marked(j) {
-                cell[c as usize] = true;
-            }
+        // The particles are in cell order: cell `c` holds `cell_start[c]..cell_start[c + 1]`.
+        debug_assert!(self.is_sorted());
+        let start = &self.cell_start;
+        let any = |c: usize| (start[c] as usize..start[c + 1] as usize).any(&marked);
+        if ncell >= PAR_CELLS {
+            cell.par_extend((0..ncell).into_par_iter().map(any));
+        } else {
+            cell.extend((0..ncell).map(any));
         }
         let mut tmp = std::mem::take(&mut self.cell_mark2);
         dilate(
@@ -312,7 +316,12 @@ impl CellGrid {
         );
         self.cell_mark2 = tmp;
         out.clear();
-        out.extend(self.cell_of.iter().map(|&c| cell[c as usize]));
+        let near = |&c: &u32| cell[c as usize];
+        if self.cell_of.len() >= PAR_CELLS {
+            out.par_extend(self.cell_of.par_iter().map(near));
+        } else {
+            out.extend(self.cell_of.iter().map(near));
+        }
         self.cell_mark = cell;
     }
 }

@@ -46,24 +46,7 @@ pub struct Acc<V> {
     pub pairs: u32,
 }
 
-/// Lanes of a particle's own pair sums: pair `k` of its list goes to lane `k % LANES`, and the
-/// lanes are added up at the end (`Acc::combine`). So the vector loop adds a pair's share as it
-/// stands in its lane, with no shuffle and no chain of additions from one pair to the next, and
-/// the scalar loop takes the same sums in the same order.
-pub const LANES: usize = 4;
-
 impl<V: Vector> Acc<V> {
-    /// The sum of the lanes, as `(l0 + l1) + (l2 + l3)`.
-    #[inline(always)]
-    pub fn combine(l: &[Acc<V>; LANES]) -> Acc<V> {
-        let pair = |a: &Acc<V>, b: &Acc<V>| {
-            let mut s = *a;
-            s.add(b);
-            s
-        };
-        pair(&pair(&l[0], &l[1]), &pair(&l[2], &l[3]))
-    }
-
     #[inline(always)]
     pub fn add(&mut self, o: &Acc<V>) {
         self.force += o.force;
@@ -181,8 +164,8 @@ impl PairKernel {
     }
 
     /// The listed pairs of particle `i`: the partners' shares into `acc[j - base]`, `i`'s
-    /// share returned (summed in `LANES`); `packed` starts at particle `base` too. Four pairs
-    /// at a time with AVX2 in 2D when `avx2`.
+    /// share returned; `packed` starts at particle `base` too. Four pairs at a time with AVX2
+    /// in 2D when `avx2`.
     #[inline(always)]
     pub fn run<V: Vector>(
         &self,
@@ -197,18 +180,19 @@ impl PairKernel {
             w_i: wis,
             w_j: wjs,
         } = list;
-        let mut lanes = [Acc::<V>::default(); LANES];
+        let mut sum = Acc::<V>::default();
         let pi = packed[i - base];
         let mut k = 0;
         #[cfg(target_arch = "x86_64")]
         if avx2
             && js.len() >= 4
-            && let (Some(p2), Some(a2), Some(l2)) =
-                (as_2d(packed), as_2d_mut(acc), as_2d_mut(&mut lanes[..]))
+            && let (Some(p2), Some(a2)) = (as_2d(packed), as_2d_mut(acc))
         {
+            let mut sum2 = Acc::<DVec2>::default();
             // SAFETY: AVX2 was detected at run time; every `j - base` listed indexes `packed`
             // and `acc` (the band window), checked below.
-            k = unsafe { x86::run4(self, p2, i, list, (a2, base), l2) };
+            k = unsafe { x86::run4(self, p2, i, list, (a2, base), &mut sum2) };
+            sum = from_2d(sum2);
         }
         let _ = avx2;
         while k < js.len() {
@@ -218,12 +202,12 @@ impl PairKernel {
                 &packed[j - base],
                 wis[k],
                 wjs[k],
-                &mut lanes[k % LANES],
+                &mut sum,
                 &mut acc[j - base],
             );
             k += 1;
         }
-        Acc::combine(&lanes)
+        sum
     }
 }
 
@@ -247,6 +231,20 @@ fn as_2d_mut<V: Vector>(a: &mut [Acc<V>]) -> Option<&mut [Acc<DVec2>]> {
         Some(unsafe { std::slice::from_raw_parts_mut(a.as_mut_ptr() as *mut Acc<DVec2>, a.len()) })
     } else {
         None
+    }
+}
+
+fn from_2d<V: Vector>(a: Acc<DVec2>) -> Acc<V> {
+    let v = |d: DVec2| V::from_slice(&[d.x, d.y]);
+    Acc {
+        force: v(a.force),
+        visc: v(a.visc),
+        div: a.div,
+        flux: a.flux,
+        heat: a.heat,
+        cond: a.cond,
+        vsig_max: a.vsig_max,
+        pairs: a.pairs,
     }
 }
 
@@ -296,7 +294,7 @@ mod x86 {
             w_j: wjs,
         }: List,
         (acc, base): (&mut [Acc<DVec2>], usize),
-        out: &mut [Acc<DVec2>],
+        sum: &mut Acc<DVec2>,
     ) -> usize {
         let pr = &kern.p;
         let pi = packed[i - base];
@@ -332,11 +330,10 @@ mod x86 {
                 set(pi.m),
                 set(pi.e),
             );
-            // i's sums of force.x, force.y, visc.x, visc.y, div, flux, heat, cond (`Acc` order),
-            // pair k in lane k % 4 (`LANES`); the lanes start at zero.
-            assert!(out.len() == LANES && out.iter().all(|l| l.pairs == 0));
-            let mut sums = [zero; 8];
-            let mut vmax = zero;
+            // i's running sums of [force.x force.y visc.x visc.y] and [div flux heat cond].
+            let sp = sum as *mut Acc<DVec2> as *mut f64;
+            let mut sum_a = _mm256_loadu_pd(sp);
+            let mut sum_b = _mm256_loadu_pd(sp.add(4));
             let groups = js.len() / 4 * 4;
             assert!(js[..groups].iter().all(|&j| j as usize >= base
                 && j as usize - base < packed.len()
@@ -469,50 +466,32 @@ mod x86 {
                         }
                     }
                 }
-                // i's share lane by lane; j's per pair (row l of the transposes), the fields
-                // in `Acc` order (its subtractions as additions of negated values, the same in
-                // IEEE arithmetic), to the partner's.
-                let shares = [fx, fy, visc[0], visc[1], div_i, flux, visc[4], cond[0]];
-                for (s, v) in sums.iter_mut().zip(shares) {
-                    *s = _mm256_add_pd(*s, v);
-                }
-                vmax = _mm256_max_pd(vmax, ts);
+                // Per pair (row l of the transposes), the fields in `Acc` order: i's share
+                // added to the running sums, j's (its subtractions as additions of negated
+                // values, the same in IEEE arithmetic) to the partner's.
                 let neg = |v: __m256d| _mm256_xor_pd(set(-0.0), v);
+                let i_a = transpose(fx, fy, visc[0], visc[1]);
+                let i_b = transpose(div_i, flux, visc[4], cond[0]);
                 let j_a = transpose(neg(fx), neg(fy), neg(visc[2]), neg(visc[3]));
                 let j_b = transpose(div_j, neg(flux), visc[5], cond[1]);
                 let ts = lanes(ts);
                 for l in 0..4 {
+                    sum_a = _mm256_add_pd(sum_a, i_a[l]);
+                    sum_b = _mm256_add_pd(sum_b, i_b[l]);
                     let o = &mut acc[js[k + l] as usize - base];
                     let q = o as *mut Acc<DVec2> as *mut f64;
                     _mm256_storeu_pd(q, _mm256_add_pd(_mm256_loadu_pd(q), j_a[l]));
                     _mm256_storeu_pd(q.add(4), _mm256_add_pd(_mm256_loadu_pd(q.add(4)), j_b[l]));
+                    sum.vsig_max = sum.vsig_max.max(ts[l]);
                     o.vsig_max = o.vsig_max.max(ts[l]);
                     o.pairs += 1;
                 }
+                sum.pairs += 4;
                 k += 4;
             }
-            let sums = sums.map(lanes);
-            for (l, a) in out.iter_mut().enumerate() {
-                let f = |q: usize| sums[q][l];
-                *a = Acc {
-                    force: DVec2::new(f(0), f(1)),
-                    visc: DVec2::new(f(2), f(3)),
-                    div: f(4),
-                    flux: f(5),
-                    heat: f(6),
-                    cond: f(7),
-                    // The signal speeds are all >= 0: a maximum in any order.
-                    vsig_max: lanes_max(vmax),
-                    pairs: (k / 4) as u32,
-                };
-            }
+            _mm256_storeu_pd(sp, sum_a);
+            _mm256_storeu_pd(sp.add(4), sum_b);
         }
         k
-    }
-
-    /// The largest of four lanes.
-    #[inline(always)]
-    fn lanes_max(v: __m256d) -> f64 {
-        lanes(v).into_iter().fold(0.0, f64::max)
     }
 }

@@ -310,8 +310,11 @@ mod x86 {
         }
         let run = f.run;
         let fluid_only = run.role_i != role::FLUID;
+        assert!(out.wis.len() == out.js.len() && out.wjs.len() == out.js.len());
         // SAFETY: every buffered `j` indexes `at` (checked by the caller); the buffer loads
-        // read `k..k + 4` with `k + 4 <= pad <= HITS + 4`.
+        // read `k..k + 4` with `k + 4 <= pad <= HITS + 4`; the list stores write
+        // `c..c + 4` with `c + 4 <= js.len() == wis.len() == wjs.len()`; `nacc[j - base]` is
+        // indexed (bounds-checked) before its pointer is taken.
         unsafe {
             let ai = &run.ati;
             let (inv_i, sig_i, cut_i) = (
@@ -322,6 +325,7 @@ mod x86 {
             let dim = _mm256_set1_pd(run.kernel.dim() as f64);
             let neg = _mm256_set1_pd(-0.0);
             let two = _mm256_set1_pd(2.0);
+            let zero = _mm256_setzero_pd();
             let at = run.at.as_ptr() as *const f64;
             let mut k = 0;
             while k < len {
@@ -354,6 +358,39 @@ mod x86 {
                 let mut l = [[0.0f64; 4]; 5];
                 _mm256_storeu_pd(l[0].as_mut_ptr(), wi);
                 _mm256_storeu_pd(l[1].as_mut_ptr(), dwi);
+                // Four hits of a fluid particle, all listed (r > 0), with room in the list:
+                // `Out::pair` four times, its sums in the same order, its stores as vectors.
+                let c = out.count;
+                let all_listed = !fluid_only
+                    && k + 4 <= len
+                    && _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(r2, zero)) == 0b1111
+                    && c + 4 <= out.js.len();
+                if all_listed {
+                    // [w_j, dw_j] of hits 0 and 2, and of 1 and 3.
+                    let (even, odd) = (_mm256_unpacklo_pd(wj, dwj), _mm256_unpackhi_pd(wj, dwj));
+                    let nj = [
+                        _mm256_castpd256_pd128(even),
+                        _mm256_castpd256_pd128(odd),
+                        _mm256_extractf128_pd::<1>(even),
+                        _mm256_extractf128_pd::<1>(odd),
+                    ];
+                    for (lane, nj) in nj.into_iter().enumerate() {
+                        out.sum[0] += l[0][lane];
+                        out.sum[1] += l[1][lane];
+                        let jj = f.j[k + lane] as usize;
+                        let o = out.nacc[jj - out.base].as_mut_ptr();
+                        _mm_storeu_pd(o, _mm_add_pd(_mm_loadu_pd(o), nj));
+                    }
+                    _mm_storeu_si128(
+                        out.js.as_mut_ptr().add(c) as *mut __m128i,
+                        _mm_loadu_si128(f.j.as_ptr().add(k) as *const __m128i),
+                    );
+                    _mm256_storeu_pd(out.wis.as_mut_ptr().add(c), wi);
+                    _mm256_storeu_pd(out.wjs.as_mut_ptr().add(c), wj);
+                    out.count = c + 4;
+                    k += 4;
+                    continue;
+                }
                 _mm256_storeu_pd(l[2].as_mut_ptr(), wj);
                 _mm256_storeu_pd(l[3].as_mut_ptr(), dwj);
                 _mm256_storeu_pd(l[4].as_mut_ptr(), r2);

@@ -206,12 +206,10 @@ impl CellGrid {
 
     #[inline(always)]
     fn coord<V: Vector>(&self, p: V, k: usize) -> usize {
-        let c = ((p.get(k) - self.origin[k]) * self.inv_size).floor();
-        if c <= 0.0 {
-            0
-        } else {
-            (c as usize).min(self.dims[k] - 1)
-        }
+        // `as` truncates, which is `floor` here (`origin` is the least coordinate, so the
+        // quotient is not negative), and saturates: negative and NaN give 0, +inf the last
+        // cell. (`f64::floor` would be a call into libm on the baseline x86-64 target.)
+        (((p.get(k) - self.origin[k]) * self.inv_size) as usize).min(self.dims[k] - 1)
     }
 
     #[inline(always)]
@@ -366,7 +364,7 @@ fn dilate<T: Copy + Send + Sync>(
     tmp: &mut Vec<T>,
     r: usize,
     none: T,
-    op: fn(T, T) -> T,
+    op: impl Fn(T, T) -> T + Copy + Sync,
 ) {
     let [d0, d1] = dims;
     for axis in 0..2 {

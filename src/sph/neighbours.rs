@@ -51,7 +51,6 @@ impl CellGrid {
     /// `4 N + 64` cells, as a runaway particle can make it), and gives each cell its reach.
     pub fn build<V: Vector>(&mut self, x: &[V], h: &[f64], cutoff: f64) {
         debug_assert_eq!(x.len(), h.len());
-        let ok = |h: f64| h.is_finite() && h > 0.0;
         let (bbox, h_max) = extent(x, h);
         // Cells for a typical h (the 90th percentile of a fixed sample): most cells then reach
         // two cells, and only those near larger h reach further.
@@ -61,7 +60,7 @@ impl CellGrid {
             h.iter()
                 .step_by((h.len() / 2048).max(1))
                 .copied()
-                .filter(|&h| ok(h)),
+                .filter(|&h| admissible(h)),
         );
         let h_typ = if sample.is_empty() {
             1.0
@@ -324,10 +323,13 @@ impl CellGrid {
     }
 }
 
-/// `v[c] = op` over the cells within `r` of `c` (a box, separably: along rows, then across
-/// them; each output row on its own, in parallel for large grids).
-/// The bounding box of `x` and the largest admissible (finite, positive) `h`, in one pass:
-/// minima and maxima, the same in any order.
+/// A smoothing length the grid can use: finite and positive.
+fn admissible(h: f64) -> bool {
+    h.is_finite() && h > 0.0
+}
+
+/// The bounding box of `x` and the largest admissible `h`, in one pass: minima and maxima, the
+/// same in any order.
 fn extent<V: Vector>(x: &[V], h: &[f64]) -> (([f64; 2], [f64; 2]), f64) {
     type Extent = ([f64; 2], [f64; 2], f64);
     let add = |(mut lo, mut hi, mut h_max): Extent, (p, &h): (&V, &f64)| {
@@ -336,7 +338,7 @@ fn extent<V: Vector>(x: &[V], h: &[f64]) -> (([f64; 2], [f64; 2]), f64) {
             lo[k] = lo[k].min(c);
             hi[k] = hi[k].max(c);
         }
-        if h.is_finite() && h > 0.0 {
+        if admissible(h) {
             h_max = h_max.max(h);
         }
         (lo, hi, h_max)
@@ -358,6 +360,8 @@ fn extent<V: Vector>(x: &[V], h: &[f64]) -> (([f64; 2], [f64; 2]), f64) {
     ((lo, hi), h_max)
 }
 
+/// `v[c] = op` over the cells within `r` of `c` (a box, separably: along rows, then across
+/// them; each output row on its own, in parallel for large grids).
 fn dilate<T: Copy + Send + Sync>(
     dims: [usize; 2],
     v: &mut [T],

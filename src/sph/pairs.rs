@@ -389,7 +389,7 @@ mod x86 {
                     ts = _mm256_sub_pd(csum, _mm256_mul_pd(three, _mm256_min_pd(w, zero)));
                     let (f_i, f_j) = (_mm256_mul_pd(g_i, r), _mm256_mul_pd(g_j, r));
                     let fbar = _mm256_mul_pd(half, _mm256_add_pd(f_i, f_j));
-                    let cbar = _mm256_mul_pd(half, _mm256_add_pd(ci, cj));
+                    let cbar = _mm256_mul_pd(half, csum);
                     let vsig = |a: f64, b: f64| {
                         _mm256_sub_pd(_mm256_mul_pd(set(a), cbar), _mm256_mul_pd(set(b), w))
                     };

@@ -1156,11 +1156,10 @@ impl<V: Vector> Simulation<V> {
             }
             first
         };
-        let np = x.len();
+        let (np, par) = (x.len(), self.par());
         self.packed.resize(np, Packed::default());
         self.at.resize(np, AtH::default());
         let window = (&mut self.packed[..], &mut self.at[..]);
-        let par = np >= PARALLEL_MIN_PARTICLES;
         let first = bands::reduce(window, 0, np, PARALLEL_CHUNK, par, &task, &usize::min);
         let bad = (first < np).then_some(first);
         if let Some(i) = bad {

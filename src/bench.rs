@@ -704,10 +704,11 @@ impl Report {
         let _ = writeln!(o, "# sphview benchmark\n");
         let _ = writeln!(
             o,
-            "Written {} UTC by `sphview bench`{} on {cores} logical CPU(s); the rayon pool has {} thread(s).\n",
+            "Written {} UTC by `sphview bench`{} on {cores} logical CPU(s); the rayon pool has {} thread(s); the 2D loops run as {}.\n",
             headless::timestamp(),
             if self.quick { " --quick" } else { "" },
-            rayon::current_num_threads()
+            rayon::current_num_threads(),
+            crate::sph::simd::Level::best()
         );
         if let Some(l) = &self.load_at_start {
             let _ = writeln!(

@@ -1,17 +1,18 @@
 //! The same case gives the same numbers bit for bit whatever the thread count (every sum runs
 //! in a fixed order: see `sph::bands`; reductions are sequential or order-independent) and
-//! with or without the AVX2 pair loops (they repeat the scalar operations in order).
+//! at every level of the vector loops (they repeat the scalar operations in order).
 
 use std::path::Path;
 
 use sphview::case::Case;
+use sphview::sph::simd::Level;
 use sphview::sph::{AnySimulation, Snapshot};
 
 fn run_on(threads: usize, steps: usize) -> Snapshot {
-    run_with(threads, true, &[], steps)
+    run_with(threads, Level::best(), &[], steps)
 }
 
-fn run_with(threads: usize, simd: bool, set: &[&str], steps: usize) -> Snapshot {
+fn run_with(threads: usize, simd: Level, set: &[&str], steps: usize) -> Snapshot {
     let mut over = vec!["resolution.per_unit_length=25".to_string()];
     over.extend(set.iter().map(|s| s.to_string()));
     let case = Case::load(Path::new(set_case(set)), &over).unwrap();
@@ -70,14 +71,14 @@ fn one_and_two_threads_agree_bit_for_bit() {
     assert_same(&a, &b, "1 thread vs 2 threads");
     // And without grad-h (every Omega 1).
     let set = ["scheme.grad_h=false"];
-    let a = run_with(1, true, &set, 30);
-    let b = run_with(2, true, &set, 30);
+    let a = run_with(1, Level::best(), &set, 30);
+    let b = run_with(2, Level::best(), &set, 30);
     assert_same(&a, &b, "1 thread vs 2 threads without grad-h");
     // At 25 per unit the passes run apart, band by band; at 50 there are chunks enough to
     // pipeline them.
     let set = ["resolution.per_unit_length=50"];
-    let a = run_with(1, true, &set, 10);
-    let b = run_with(2, true, &set, 10);
+    let a = run_with(1, Level::best(), &set, 10);
+    let b = run_with(2, Level::best(), &set, 10);
     assert_same(&a, &b, "1 thread vs 2 threads, pipelined sweep");
 }
 
@@ -115,13 +116,21 @@ fn pipelined_and_apart_sweeps_agree_to_roundoff() {
     assert!(a.u.iter().any(|u| u.abs() > 1e-3));
 }
 
-/// The AVX2 loops against the scalar ones, with every term on: viscosity, conductivity, the
-/// mass flux on `rho` and on `n`, within phases only, and two phases of unequal masses.
+/// The vector loops (AVX2, and the same source built with AVX-512's registers) against the
+/// scalar ones, with every term on: viscosity, conductivity, the mass flux on `rho` and on
+/// `n`, within phases only, and two phases of unequal masses.
 #[test]
 fn simd_and_scalar_loops_agree_bit_for_bit() {
-    if !sphview::sph::simd::available() {
+    let levels: Vec<Level> = [Level::Avx2, Level::Avx512]
+        .into_iter()
+        .filter(|&l| l <= Level::best())
+        .collect();
+    if levels.is_empty() {
         eprintln!("no AVX2 on this CPU: only the scalar loops exist here");
         return;
+    }
+    if !levels.contains(&Level::Avx512) {
+        eprintln!("no AVX-512 on this CPU: its loops are not checked here");
     }
     let variants: [&[&str]; 5] = [
         &["scheme.grad_h=true"],
@@ -135,8 +144,10 @@ fn simd_and_scalar_loops_agree_bit_for_bit() {
     ];
     for set in variants {
         let steps = if set[0].contains("=50") { 8 } else { 25 };
-        let a = run_with(2, true, set, steps);
-        let b = run_with(2, false, set, steps);
-        assert_same(&a, &b, &format!("AVX2 vs scalar with {set:?}"));
+        let scalar = run_with(2, Level::Scalar, set, steps);
+        for &level in &levels {
+            let a = run_with(2, level, set, steps);
+            assert_same(&a, &scalar, &format!("{level:?} vs scalar with {set:?}"));
+        }
     }
 }

@@ -199,10 +199,10 @@ impl AnySimulation {
         }
     }
     /// See `Simulation::set_simd`.
-    pub fn set_simd(&mut self, on: bool) {
-        each!(self, s => s.set_simd(on))
+    pub fn set_simd(&mut self, level: simd::Level) {
+        each!(self, s => s.set_simd(level))
     }
-    pub fn simd(&self) -> bool {
+    pub fn simd(&self) -> simd::Level {
         each!(self, s => s.simd())
     }
     /// See `Simulation::set_pipelined`.

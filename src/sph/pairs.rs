@@ -1,12 +1,14 @@
 //! The pair pass's kernel: every term of the scheme for one pair, added to both particles, and
-//! its AVX2 twin for 2D, which takes four pairs at a time with the scalar code's operations in
-//! the scalar code's order (no fused multiply-add; sums taken lane by lane in list order), so
-//! both give the same bits. Terms whose coefficients are zero are skipped in both.
+//! its AVX2 twin for 2D (built for each vector `simd::Level`), which takes four pairs at a time
+//! with the scalar code's operations in the scalar code's order (no fused multiply-add; sums
+//! taken lane by lane in list order), so both give the same bits. Terms whose coefficients are
+//! zero are skipped in both.
 
 use glam::DVec2;
 
 use super::dim::Vector;
 use super::params::{MassFluxField, SchemeParams};
+use super::simd::Level;
 use super::{conductivity, density_rate, mass_flux, pressure, signal, viscosity};
 
 /// What the pair loop needs of a particle, packed so two cache lines hold it (`repr(C)`: the
@@ -164,8 +166,8 @@ impl PairKernel {
     }
 
     /// The listed pairs of particle `i`: the partners' shares into `acc[j - base]`, `i`'s
-    /// share returned; `packed` starts at particle `base` too. Four pairs at a time with AVX2
-    /// in 2D when `avx2`.
+    /// share returned; `packed` starts at particle `base` too. Four pairs at a time in 2D at a
+    /// vector `level`.
     #[inline(always)]
     pub fn run<V: Vector>(
         &self,
@@ -173,7 +175,7 @@ impl PairKernel {
         i: usize,
         list: List,
         (acc, base): (&mut [Acc<V>], usize),
-        avx2: bool,
+        level: Level,
     ) -> Acc<V> {
         let List {
             j: js,
@@ -184,17 +186,24 @@ impl PairKernel {
         let pi = packed[i - base];
         let mut k = 0;
         #[cfg(target_arch = "x86_64")]
-        if avx2
+        if level > Level::Scalar
             && js.len() >= 4
             && let (Some(p2), Some(a2)) = (as_2d(packed), as_2d_mut(acc))
         {
             let mut sum2 = Acc::<DVec2>::default();
-            // SAFETY: AVX2 was detected at run time; every `j - base` listed indexes `packed`
-            // and `acc` (the band window), checked below.
-            k = unsafe { x86::run4(self, p2, i, list, (a2, base), &mut sum2) };
+            let list2 = (a2, base);
+            // SAFETY: the level's features were detected at run time (`Level::supported`);
+            // every `j - base` listed indexes `packed` and `acc` (the band window), checked
+            // in `run4`.
+            k = unsafe {
+                match level {
+                    Level::Avx512 => x86_avx512::run4(self, p2, i, list, list2, &mut sum2),
+                    _ => x86_avx2::run4(self, p2, i, list, list2, &mut sum2),
+                }
+            };
             sum = from_2d(sum2);
         }
-        let _ = avx2;
+        let _ = level;
         while k < js.len() {
             let j = js[k] as usize;
             self.one(
@@ -248,250 +257,263 @@ fn from_2d<V: Vector>(a: Acc<DVec2>) -> Acc<V> {
     }
 }
 
+/// The four-lane pair loop, compiled for the target features `$features` (see
+/// `simd::Level`).
 #[cfg(target_arch = "x86_64")]
-mod x86 {
-    use super::*;
-    use std::arch::x86_64::*;
-    use std::mem::offset_of;
+macro_rules! x86_kernels {
+    ($features:literal) => {
+        use super::*;
+        use std::arch::x86_64::*;
+        use std::mem::offset_of;
 
-    /// Rows of the 4 x 4 matrix with columns `a, b, c, d`: row `l` is `[a_l, b_l, c_l, d_l]`.
-    #[inline(always)]
-    fn transpose(a: __m256d, b: __m256d, c: __m256d, d: __m256d) -> [__m256d; 4] {
-        // SAFETY: register shuffles only (AVX, implied by the callers' AVX2).
-        unsafe {
-            let t0 = _mm256_unpacklo_pd(a, b); // a0 b0 | a2 b2
-            let t1 = _mm256_unpackhi_pd(a, b); // a1 b1 | a3 b3
-            let t2 = _mm256_unpacklo_pd(c, d); // c0 d0 | c2 d2
-            let t3 = _mm256_unpackhi_pd(c, d); // c1 d1 | c3 d3
-            [
-                _mm256_permute2f128_pd::<0x20>(t0, t2),
-                _mm256_permute2f128_pd::<0x20>(t1, t3),
-                _mm256_permute2f128_pd::<0x31>(t0, t2),
-                _mm256_permute2f128_pd::<0x31>(t1, t3),
-            ]
-        }
-    }
-
-    /// Four lanes stored for the per-lane scatter.
-    #[inline(always)]
-    fn lanes(v: __m256d) -> [f64; 4] {
-        let mut a = [0.0; 4];
-        // SAFETY: `a` holds four f64.
-        unsafe { _mm256_storeu_pd(a.as_mut_ptr(), v) };
-        a
-    }
-
-    /// `PairKernel::one` for the pairs `0..` of `js`, four at a time while four remain;
-    /// returns the first pair left.
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn run4(
-        kern: &PairKernel,
-        packed: &[Packed<DVec2>],
-        i: usize,
-        List {
-            j: js,
-            w_i: wis,
-            w_j: wjs,
-        }: List,
-        (acc, base): (&mut [Acc<DVec2>], usize),
-        sum: &mut Acc<DVec2>,
-    ) -> usize {
-        let pr = &kern.p;
-        let pi = packed[i - base];
-        let stride = (size_of::<Packed<DVec2>>() / 8) as i32;
-        let fields = packed.as_ptr() as *const f64;
-        let off = |o: usize| o / 8;
-        let (ox, ov, ok) = (
-            off(offset_of!(Packed<DVec2>, x)),
-            off(offset_of!(Packed<DVec2>, v)),
-            off(offset_of!(Packed<DVec2>, inv_h2)),
-        );
-        let (on, orho, om, oc, oe, opt) = (
-            off(offset_of!(Packed<DVec2>, n)),
-            off(offset_of!(Packed<DVec2>, rho)),
-            off(offset_of!(Packed<DVec2>, m)),
-            off(offset_of!(Packed<DVec2>, c)),
-            off(offset_of!(Packed<DVec2>, e)),
-            off(offset_of!(Packed<DVec2>, p_term)),
-        );
-        let mut k = 0;
-        // SAFETY: every gather reads a field of `packed[j - base]` for a `j` checked against
-        // `base + packed.len()` below; the loads read `wis`/`wjs[k..k + 4]` with `k + 4 <= len`.
-        unsafe {
-            let set = _mm256_set1_pd;
-            let (half, neg2, three, zero) = (set(0.5), set(-2.0), set(3.0), _mm256_setzero_pd());
-            let (xi, yi, vxi, vyi) = (set(pi.x.x), set(pi.x.y), set(pi.v.x), set(pi.v.y));
-            let (inv_i, pti, ci, ni, rhoi, mi, ei) = (
-                set(pi.inv_h2),
-                set(pi.p_term),
-                set(pi.c),
-                set(pi.n),
-                set(pi.rho),
-                set(pi.m),
-                set(pi.e),
-            );
-            // i's running sums of [force.x force.y visc.x visc.y] and [div flux heat cond].
-            let sp = sum as *mut Acc<DVec2> as *mut f64;
-            let mut sum_a = _mm256_loadu_pd(sp);
-            let mut sum_b = _mm256_loadu_pd(sp.add(4));
-            let groups = js.len() / 4 * 4;
-            assert!(js[..groups].iter().all(|&j| j as usize >= base
-                && j as usize - base < packed.len()
-                && j as usize - base < acc.len()));
-            let index = |k: usize| {
-                let jv = _mm_loadu_si128(js.as_ptr().add(k) as *const __m128i);
-                let local =
-                    _mm256_sub_epi64(_mm256_cvtepu32_epi64(jv), _mm256_set1_epi64x(base as i64));
-                _mm256_mul_epu32(local, _mm256_set1_epi64x(stride as i64))
-            };
-            // -2 / h_i^2, as the scalar code's `-2.0 * inv_h2` before its product with W.
-            let g_i_of = _mm256_mul_pd(neg2, inv_i);
-            while k < groups {
-                let idx = index(k);
-                let g = |o: usize| _mm256_i64gather_pd::<8>(fields.add(o), idx);
-                let dx = _mm256_sub_pd(xi, g(ox));
-                let dy = _mm256_sub_pd(yi, g(ox + 1));
-                let (vxj, vyj) = (g(ov), g(ov + 1));
-                let (inv_j, ptj, cj) = (g(ok), g(opt), g(oc));
-                let w_i = _mm256_loadu_pd(wis.as_ptr().add(k));
-                let w_j = _mm256_loadu_pd(wjs.as_ptr().add(k));
-                let g_i = _mm256_mul_pd(g_i_of, w_i);
-                let g_j = _mm256_mul_pd(_mm256_mul_pd(neg2, inv_j), w_j);
-                let s = _mm256_add_pd(
-                    _mm256_mul_pd(_mm256_sub_pd(vxi, vxj), dx),
-                    _mm256_mul_pd(_mm256_sub_pd(vyi, vyj), dy),
-                );
-                let div_i = _mm256_mul_pd(s, g_i);
-                let div_j = _mm256_mul_pd(s, g_j);
-                // -(a + b), the sign flipped exactly as the scalar negation does.
-                let fterm = _mm256_xor_pd(
-                    set(-0.0),
-                    _mm256_add_pd(_mm256_mul_pd(pti, g_i), _mm256_mul_pd(ptj, g_j)),
-                );
-                let fx = _mm256_mul_pd(dx, fterm);
-                let fy = _mm256_mul_pd(dy, fterm);
-                let csum = _mm256_add_pd(ci, cj);
-                let mut ts = csum;
-                let negm = _mm256_cmp_pd::<_CMP_LT_OQ>(s, zero);
-                let any_neg = _mm256_movemask_pd(negm) != 0;
-                // Dissipation: zero in the lanes with w >= 0 (adding +0 changes no sum).
-                let mut flux = zero;
-                let mut visc = [zero; 6];
-                let mut cond = [zero; 2];
-                if any_neg {
-                    // r, 1 / r and w where some pair approaches: zero (w = s / r = 0) in the
-                    // lanes that do not, whose r is never divided by.
-                    let r2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
-                    let r = _mm256_sqrt_pd(_mm256_and_pd(negm, r2));
-                    let inv_r = _mm256_and_pd(negm, _mm256_div_pd(set(1.0), r));
-                    let (hx, hy) = (_mm256_mul_pd(dx, inv_r), _mm256_mul_pd(dy, inv_r));
-                    let w = _mm256_mul_pd(s, inv_r);
-                    ts = _mm256_sub_pd(csum, _mm256_mul_pd(three, _mm256_min_pd(w, zero)));
-                    let (f_i, f_j) = (_mm256_mul_pd(g_i, r), _mm256_mul_pd(g_j, r));
-                    let fbar = _mm256_mul_pd(half, _mm256_add_pd(f_i, f_j));
-                    let cbar = _mm256_mul_pd(half, csum);
-                    let vsig = |a: f64, b: f64| {
-                        _mm256_sub_pd(_mm256_mul_pd(set(a), cbar), _mm256_mul_pd(set(b), w))
-                    };
-                    if kern.flux_on {
-                        let mut mask = negm;
-                        if !kern.flux_across {
-                            let same: [f64; 4] = std::array::from_fn(|l| {
-                                let j = js[k + l] as usize;
-                                if packed[j - base].phase == pi.phase {
-                                    f64::from_bits(u64::MAX)
-                                } else {
-                                    0.0
-                                }
-                            });
-                            mask = _mm256_and_pd(mask, _mm256_loadu_pd(same.as_ptr()));
-                        }
-                        let vs = vsig(pr.alpha_rho, pr.beta_rho);
-                        let nbar = _mm256_mul_pd(half, _mm256_add_pd(ni, g(on)));
-                        let (qi, qj) = if kern.flux_rho {
-                            (rhoi, g(orho))
-                        } else {
-                            (ni, g(on))
-                        };
-                        let t = _mm256_mul_pd(
-                            _mm256_div_pd(_mm256_mul_pd(vs, _mm256_sub_pd(qi, qj)), nbar),
-                            fbar,
-                        );
-                        flux = _mm256_and_pd(mask, t);
-                    }
-                    if kern.visc_on || kern.cond_on {
-                        let mj = g(om);
-                        let rhobar = _mm256_mul_pd(half, _mm256_add_pd(rhoi, g(orho)));
-                        if kern.visc_on {
-                            let vs = vsig(pr.alpha_v, pr.beta_v);
-                            let kk = |m: __m256d| {
-                                _mm256_and_pd(
-                                    negm,
-                                    _mm256_mul_pd(
-                                        _mm256_div_pd(
-                                            _mm256_mul_pd(_mm256_mul_pd(m, vs), w),
-                                            rhobar,
-                                        ),
-                                        fbar,
-                                    ),
-                                )
-                            };
-                            let (k_i, k_j) = (kk(mj), kk(mi));
-                            let q = |k: __m256d| _mm256_mul_pd(_mm256_mul_pd(set(-0.5), k), w);
-                            visc = [
-                                _mm256_mul_pd(hx, k_i),
-                                _mm256_mul_pd(hy, k_i),
-                                _mm256_mul_pd(hx, k_j),
-                                _mm256_mul_pd(hy, k_j),
-                                q(k_i),
-                                q(k_j),
-                            ];
-                        }
-                        if kern.cond_on {
-                            let vs = vsig(pr.alpha_e, pr.beta_e);
-                            let ej = g(oe);
-                            let cc = |m: __m256d, de: __m256d| {
-                                _mm256_and_pd(
-                                    negm,
-                                    _mm256_mul_pd(
-                                        _mm256_div_pd(
-                                            _mm256_mul_pd(_mm256_mul_pd(m, vs), de),
-                                            rhobar,
-                                        ),
-                                        fbar,
-                                    ),
-                                )
-                            };
-                            cond = [cc(mj, _mm256_sub_pd(ei, ej)), cc(mi, _mm256_sub_pd(ej, ei))];
-                        }
-                    }
-                }
-                // Per pair (row l of the transposes), the fields in `Acc` order: i's share
-                // added to the running sums, j's (its subtractions as additions of negated
-                // values, the same in IEEE arithmetic) to the partner's.
-                let neg = |v: __m256d| _mm256_xor_pd(set(-0.0), v);
-                let i_a = transpose(fx, fy, visc[0], visc[1]);
-                let i_b = transpose(div_i, flux, visc[4], cond[0]);
-                let j_a = transpose(neg(fx), neg(fy), neg(visc[2]), neg(visc[3]));
-                let j_b = transpose(div_j, neg(flux), visc[5], cond[1]);
-                let ts = lanes(ts);
-                for l in 0..4 {
-                    sum_a = _mm256_add_pd(sum_a, i_a[l]);
-                    sum_b = _mm256_add_pd(sum_b, i_b[l]);
-                    let o = &mut acc[js[k + l] as usize - base];
-                    let q = o as *mut Acc<DVec2> as *mut f64;
-                    _mm256_storeu_pd(q, _mm256_add_pd(_mm256_loadu_pd(q), j_a[l]));
-                    _mm256_storeu_pd(q.add(4), _mm256_add_pd(_mm256_loadu_pd(q.add(4)), j_b[l]));
-                    sum.vsig_max = sum.vsig_max.max(ts[l]);
-                    o.vsig_max = o.vsig_max.max(ts[l]);
-                    o.pairs += 1;
-                }
-                sum.pairs += 4;
-                k += 4;
+        /// Rows of the 4 x 4 matrix with columns `a, b, c, d`: row `l` is `[a_l, b_l, c_l, d_l]`.
+        #[inline(always)]
+        fn transpose(a: __m256d, b: __m256d, c: __m256d, d: __m256d) -> [__m256d; 4] {
+            // SAFETY: register shuffles only (AVX, implied by the callers' AVX2).
+            unsafe {
+                let t0 = _mm256_unpacklo_pd(a, b); // a0 b0 | a2 b2
+                let t1 = _mm256_unpackhi_pd(a, b); // a1 b1 | a3 b3
+                let t2 = _mm256_unpacklo_pd(c, d); // c0 d0 | c2 d2
+                let t3 = _mm256_unpackhi_pd(c, d); // c1 d1 | c3 d3
+                [
+                    _mm256_permute2f128_pd::<0x20>(t0, t2),
+                    _mm256_permute2f128_pd::<0x20>(t1, t3),
+                    _mm256_permute2f128_pd::<0x31>(t0, t2),
+                    _mm256_permute2f128_pd::<0x31>(t1, t3),
+                ]
             }
-            _mm256_storeu_pd(sp, sum_a);
-            _mm256_storeu_pd(sp.add(4), sum_b);
         }
-        k
-    }
+
+        /// Four lanes stored for the per-lane scatter.
+        #[inline(always)]
+        fn lanes(v: __m256d) -> [f64; 4] {
+            let mut a = [0.0; 4];
+            // SAFETY: `a` holds four f64.
+            unsafe { _mm256_storeu_pd(a.as_mut_ptr(), v) };
+            a
+        }
+
+        /// `PairKernel::one` for the pairs `0..` of `js`, four at a time while four remain;
+        /// returns the first pair left.
+        #[target_feature(enable = $features)]
+        pub(super) unsafe fn run4(
+            kern: &PairKernel,
+            packed: &[Packed<DVec2>],
+            i: usize,
+            List {
+                j: js,
+                w_i: wis,
+                w_j: wjs,
+            }: List,
+            (acc, base): (&mut [Acc<DVec2>], usize),
+            sum: &mut Acc<DVec2>,
+        ) -> usize {
+            let pr = &kern.p;
+            let pi = packed[i - base];
+            let stride = (size_of::<Packed<DVec2>>() / 8) as i32;
+            let fields = packed.as_ptr() as *const f64;
+            let off = |o: usize| o / 8;
+            let (ox, ov, ok) = (
+                off(offset_of!(Packed<DVec2>, x)),
+                off(offset_of!(Packed<DVec2>, v)),
+                off(offset_of!(Packed<DVec2>, inv_h2)),
+            );
+            let (on, orho, om, oc, oe, opt) = (
+                off(offset_of!(Packed<DVec2>, n)),
+                off(offset_of!(Packed<DVec2>, rho)),
+                off(offset_of!(Packed<DVec2>, m)),
+                off(offset_of!(Packed<DVec2>, c)),
+                off(offset_of!(Packed<DVec2>, e)),
+                off(offset_of!(Packed<DVec2>, p_term)),
+            );
+            let mut k = 0;
+            // SAFETY: every gather reads a field of `packed[j - base]` for a `j` checked against
+            // `base + packed.len()` below; the loads read `wis`/`wjs[k..k + 4]` with `k + 4 <= len`.
+            unsafe {
+                let set = _mm256_set1_pd;
+                let (half, neg2, three, zero) =
+                    (set(0.5), set(-2.0), set(3.0), _mm256_setzero_pd());
+                let (xi, yi, vxi, vyi) = (set(pi.x.x), set(pi.x.y), set(pi.v.x), set(pi.v.y));
+                let (inv_i, pti, ci, ni, rhoi, mi, ei) = (
+                    set(pi.inv_h2),
+                    set(pi.p_term),
+                    set(pi.c),
+                    set(pi.n),
+                    set(pi.rho),
+                    set(pi.m),
+                    set(pi.e),
+                );
+                // i's running sums of [force.x force.y visc.x visc.y] and [div flux heat cond].
+                let sp = sum as *mut Acc<DVec2> as *mut f64;
+                let mut sum_a = _mm256_loadu_pd(sp);
+                let mut sum_b = _mm256_loadu_pd(sp.add(4));
+                let groups = js.len() / 4 * 4;
+                assert!(js[..groups].iter().all(|&j| j as usize >= base
+                    && j as usize - base < packed.len()
+                    && j as usize - base < acc.len()));
+                let index = |k: usize| {
+                    let jv = _mm_loadu_si128(js.as_ptr().add(k) as *const __m128i);
+                    let local = _mm256_sub_epi64(
+                        _mm256_cvtepu32_epi64(jv),
+                        _mm256_set1_epi64x(base as i64),
+                    );
+                    _mm256_mul_epu32(local, _mm256_set1_epi64x(stride as i64))
+                };
+                // -2 / h_i^2, as the scalar code's `-2.0 * inv_h2` before its product with W.
+                let g_i_of = _mm256_mul_pd(neg2, inv_i);
+                while k < groups {
+                    let idx = index(k);
+                    let g = |o: usize| _mm256_i64gather_pd::<8>(fields.add(o), idx);
+                    let dx = _mm256_sub_pd(xi, g(ox));
+                    let dy = _mm256_sub_pd(yi, g(ox + 1));
+                    let (vxj, vyj) = (g(ov), g(ov + 1));
+                    let (inv_j, ptj, cj) = (g(ok), g(opt), g(oc));
+                    let w_i = _mm256_loadu_pd(wis.as_ptr().add(k));
+                    let w_j = _mm256_loadu_pd(wjs.as_ptr().add(k));
+                    let g_i = _mm256_mul_pd(g_i_of, w_i);
+                    let g_j = _mm256_mul_pd(_mm256_mul_pd(neg2, inv_j), w_j);
+                    let s = _mm256_add_pd(
+                        _mm256_mul_pd(_mm256_sub_pd(vxi, vxj), dx),
+                        _mm256_mul_pd(_mm256_sub_pd(vyi, vyj), dy),
+                    );
+                    let div_i = _mm256_mul_pd(s, g_i);
+                    let div_j = _mm256_mul_pd(s, g_j);
+                    // -(a + b), the sign flipped exactly as the scalar negation does.
+                    let fterm = _mm256_xor_pd(
+                        set(-0.0),
+                        _mm256_add_pd(_mm256_mul_pd(pti, g_i), _mm256_mul_pd(ptj, g_j)),
+                    );
+                    let fx = _mm256_mul_pd(dx, fterm);
+                    let fy = _mm256_mul_pd(dy, fterm);
+                    let csum = _mm256_add_pd(ci, cj);
+                    let mut ts = csum;
+                    let negm = _mm256_cmp_pd::<_CMP_LT_OQ>(s, zero);
+                    let any_neg = _mm256_movemask_pd(negm) != 0;
+                    // Dissipation: zero in the lanes with w >= 0 (adding +0 changes no sum).
+                    let mut flux = zero;
+                    let mut visc = [zero; 6];
+                    let mut cond = [zero; 2];
+                    if any_neg {
+                        // r, 1 / r and w where some pair approaches: zero (w = s / r = 0) in the
+                        // lanes that do not, whose r is never divided by.
+                        let r2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+                        let r = _mm256_sqrt_pd(_mm256_and_pd(negm, r2));
+                        let inv_r = _mm256_and_pd(negm, _mm256_div_pd(set(1.0), r));
+                        let (hx, hy) = (_mm256_mul_pd(dx, inv_r), _mm256_mul_pd(dy, inv_r));
+                        let w = _mm256_mul_pd(s, inv_r);
+                        ts = _mm256_sub_pd(csum, _mm256_mul_pd(three, _mm256_min_pd(w, zero)));
+                        let (f_i, f_j) = (_mm256_mul_pd(g_i, r), _mm256_mul_pd(g_j, r));
+                        let fbar = _mm256_mul_pd(half, _mm256_add_pd(f_i, f_j));
+                        let cbar = _mm256_mul_pd(half, csum);
+                        let vsig = |a: f64, b: f64| {
+                            _mm256_sub_pd(_mm256_mul_pd(set(a), cbar), _mm256_mul_pd(set(b), w))
+                        };
+                        if kern.flux_on {
+                            let mut mask = negm;
+                            if !kern.flux_across {
+                                let same: [f64; 4] = std::array::from_fn(|l| {
+                                    let j = js[k + l] as usize;
+                                    if packed[j - base].phase == pi.phase {
+                                        f64::from_bits(u64::MAX)
+                                    } else {
+                                        0.0
+                                    }
+                                });
+                                mask = _mm256_and_pd(mask, _mm256_loadu_pd(same.as_ptr()));
+                            }
+                            let vs = vsig(pr.alpha_rho, pr.beta_rho);
+                            let nbar = _mm256_mul_pd(half, _mm256_add_pd(ni, g(on)));
+                            let (qi, qj) = if kern.flux_rho {
+                                (rhoi, g(orho))
+                            } else {
+                                (ni, g(on))
+                            };
+                            let t = _mm256_mul_pd(
+                                _mm256_div_pd(_mm256_mul_pd(vs, _mm256_sub_pd(qi, qj)), nbar),
+                                fbar,
+                            );
+                            flux = _mm256_and_pd(mask, t);
+                        }
+                        if kern.visc_on || kern.cond_on {
+                            let mj = g(om);
+                            let rhobar = _mm256_mul_pd(half, _mm256_add_pd(rhoi, g(orho)));
+                            if kern.visc_on {
+                                let vs = vsig(pr.alpha_v, pr.beta_v);
+                                let kk = |m: __m256d| {
+                                    _mm256_and_pd(
+                                        negm,
+                                        _mm256_mul_pd(
+                                            _mm256_div_pd(
+                                                _mm256_mul_pd(_mm256_mul_pd(m, vs), w),
+                                                rhobar,
+                                            ),
+                                            fbar,
+                                        ),
+                                    )
+                                };
+                                let (k_i, k_j) = (kk(mj), kk(mi));
+                                let q = |k: __m256d| _mm256_mul_pd(_mm256_mul_pd(set(-0.5), k), w);
+                                visc = [
+                                    _mm256_mul_pd(hx, k_i),
+                                    _mm256_mul_pd(hy, k_i),
+                                    _mm256_mul_pd(hx, k_j),
+                                    _mm256_mul_pd(hy, k_j),
+                                    q(k_i),
+                                    q(k_j),
+                                ];
+                            }
+                            if kern.cond_on {
+                                let vs = vsig(pr.alpha_e, pr.beta_e);
+                                let ej = g(oe);
+                                let cc = |m: __m256d, de: __m256d| {
+                                    _mm256_and_pd(
+                                        negm,
+                                        _mm256_mul_pd(
+                                            _mm256_div_pd(
+                                                _mm256_mul_pd(_mm256_mul_pd(m, vs), de),
+                                                rhobar,
+                                            ),
+                                            fbar,
+                                        ),
+                                    )
+                                };
+                                cond =
+                                    [cc(mj, _mm256_sub_pd(ei, ej)), cc(mi, _mm256_sub_pd(ej, ei))];
+                            }
+                        }
+                    }
+                    // Per pair (row l of the transposes), the fields in `Acc` order: i's share
+                    // added to the running sums, j's (its subtractions as additions of negated
+                    // values, the same in IEEE arithmetic) to the partner's.
+                    let neg = |v: __m256d| _mm256_xor_pd(set(-0.0), v);
+                    let i_a = transpose(fx, fy, visc[0], visc[1]);
+                    let i_b = transpose(div_i, flux, visc[4], cond[0]);
+                    let j_a = transpose(neg(fx), neg(fy), neg(visc[2]), neg(visc[3]));
+                    let j_b = transpose(div_j, neg(flux), visc[5], cond[1]);
+                    let ts = lanes(ts);
+                    for l in 0..4 {
+                        sum_a = _mm256_add_pd(sum_a, i_a[l]);
+                        sum_b = _mm256_add_pd(sum_b, i_b[l]);
+                        let o = &mut acc[js[k + l] as usize - base];
+                        let q = o as *mut Acc<DVec2> as *mut f64;
+                        _mm256_storeu_pd(q, _mm256_add_pd(_mm256_loadu_pd(q), j_a[l]));
+                        _mm256_storeu_pd(
+                            q.add(4),
+                            _mm256_add_pd(_mm256_loadu_pd(q.add(4)), j_b[l]),
+                        );
+                        sum.vsig_max = sum.vsig_max.max(ts[l]);
+                        o.vsig_max = o.vsig_max.max(ts[l]);
+                        o.pairs += 1;
+                    }
+                    sum.pairs += 4;
+                    k += 4;
+                }
+                _mm256_storeu_pd(sp, sum_a);
+                _mm256_storeu_pd(sp.add(4), sum_b);
+            }
+            k
+        }
+    };
 }
+
+super::simd::per_level!(x86_kernels);

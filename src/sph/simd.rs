@@ -1,7 +1,8 @@
-//! AVX2 versions of the 2D neighbour pass's inner loop, chosen at run time where the CPU has
-//! AVX2. Each performs the scalar code's operations in the scalar code's order (no fused
-//! multiply-add, sums taken lane by lane in candidate order), so both give the same bits; a
-//! test checks it on random input.
+//! Vector versions of the 2D neighbour pass's inner loop, chosen at run time by what the CPU
+//! has (`Level`): four lanes of AVX2, built once for AVX2 alone and once with AVX-512's 32
+//! registers. Each performs the scalar code's operations in the scalar code's order (no fused
+//! multiply-add, sums taken lane by lane in candidate order), so all give the same bits; the
+//! determinism tests check it on the chambers with every term on.
 
 use glam::DVec2;
 
@@ -55,15 +56,63 @@ impl Out<'_> {
     }
 }
 
-/// Whether the AVX2 path can run here.
-pub fn available() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx2")
+/// Which build of the vector loops runs. Both vector levels compile the same source (the
+/// `x86_kernels!` modules): AVX-512 only lets the compiler use 32 vector registers instead of
+/// 16 (fewer spills to the stack), with the same operations on the same four lanes, so all
+/// three levels give the same bits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Level {
+    Scalar,
+    Avx2,
+    Avx512,
+}
+
+/// The modules `x86_avx2` and `x86_avx512`: `$kernels!(features)` expanded for each vector
+/// `Level`'s target features.
+macro_rules! per_level {
+    ($kernels:ident) => {
+        #[cfg(target_arch = "x86_64")]
+        mod x86_avx2 {
+            $kernels!("avx2");
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        mod x86_avx512 {
+            $kernels!("avx2,avx512f,avx512vl");
+        }
+    };
+}
+pub(crate) use per_level;
+
+impl std::fmt::Display for Level {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Level::Scalar => "scalar code",
+            Level::Avx2 => "AVX2 (4 lanes)",
+            Level::Avx512 => "AVX2 (4 lanes) with AVX-512's 32 registers",
+        })
     }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
+}
+
+impl Level {
+    /// The highest level this CPU runs.
+    pub fn best() -> Level {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::is_x86_feature_detected as has;
+            if has!("avx2") && has!("avx512f") && has!("avx512vl") {
+                return Level::Avx512;
+            }
+            if has!("avx2") {
+                return Level::Avx2;
+            }
+        }
+        Level::Scalar
+    }
+
+    /// `self`, or the best level below it that this CPU runs.
+    pub fn supported(self) -> Level {
+        self.min(Level::best())
     }
 }
 
@@ -98,7 +147,8 @@ const HITS: usize = 64;
 /// a time through the scalar reference. Both orders of summation are candidate order.
 pub struct Finder<'r, 'a, V> {
     run: &'r Run<'a, V>,
-    vector: bool,
+    /// `Scalar` where the vector stages do not apply.
+    level: Level,
     len: usize,
     j: [u32; HITS + 4],
     r2: [f64; HITS + 4],
@@ -106,16 +156,16 @@ pub struct Finder<'r, 'a, V> {
 
 impl<'r, 'a, V: Vector> Finder<'r, 'a, V> {
     #[inline(always)]
-    pub fn new(run: &'r Run<'a, V>, avx2: bool) -> Self {
+    pub fn new(run: &'r Run<'a, V>, level: Level) -> Self {
         let vector = cfg!(target_arch = "x86_64")
-            && avx2
+            && level > Level::Scalar
             && run.role_i <= role::NEAR
             && V::as_dvec2(run.x).is_some()
             && run.at.len() == run.x.len()
             && run.roles.len() == run.x.len();
         Finder {
             run,
-            vector,
+            level: if vector { level } else { Level::Scalar },
             len: 0,
             j: [0; HITS + 4],
             r2: [0.0; HITS + 4],
@@ -126,16 +176,21 @@ impl<'r, 'a, V: Vector> Finder<'r, 'a, V> {
     #[inline(always)]
     pub fn run(&mut self, s: usize, e: usize, out: &mut Out) {
         #[cfg(target_arch = "x86_64")]
-        if self.vector
+        if self.level > Level::Scalar
             && let (Some(x), Some(xi)) = (
                 V::as_dvec2(self.run.x),
                 V::as_dvec2(std::slice::from_ref(&self.run.xi)),
             )
         {
-            // SAFETY: AVX2 was detected at run time (`available`, via `avx2`); `s..e` index
-            // `x`, `at` and `roles` (checked: equal lengths, in `new`).
+            // SAFETY: the level's features were detected at run time (`Level::supported`);
+            // `s..e` index `x`, `at` and `roles` (checked: equal lengths, in `new`).
             assert!(e <= x.len());
-            unsafe { x86::find4(self, xi[0], x, s, e, out) };
+            unsafe {
+                match self.level {
+                    Level::Avx512 => x86_avx512::find4(self, xi[0], x, s, e, out),
+                    _ => x86_avx2::find4(self, xi[0], x, s, e, out),
+                }
+            };
             return;
         }
         for j in s..e {
@@ -147,261 +202,285 @@ impl<'r, 'a, V: Vector> Finder<'r, 'a, V> {
     #[inline(always)]
     pub fn finish(&mut self, out: &mut Out) {
         #[cfg(target_arch = "x86_64")]
-        if self.vector && self.len > 0 {
+        if self.level > Level::Scalar && self.len > 0 {
             // SAFETY: as in `run`; every buffered `j` indexes `at` (it came from a run).
-            unsafe { x86::flush4(self, out) };
+            unsafe { flush4(self, out) };
         }
         let _ = out;
     }
 }
 
+/// Stage two at the finder's level (not `Scalar`).
+///
+/// # Safety
+/// The level's features must have been detected; every buffered `j` must index `at`.
 #[cfg(target_arch = "x86_64")]
-mod x86 {
-    use super::super::kernel::EXP2_TABLE;
-    use super::*;
-    use std::arch::x86_64::*;
-
-    /// `exp_neg` of four lanes, with its operations in its order.
-    #[target_feature(enable = "avx2")]
-    unsafe fn exp_neg4(x: __m256d) -> __m256d {
-        // SAFETY: the only memory access is the gather, of indices 0..64 into a table of 64.
-        unsafe {
-            const LN2_64_HI: f64 = 6.931_471_803_691_238_2e-1 / 64.0;
-            const LN2_64_LO: f64 = 1.908_214_929_270_587_7e-10 / 64.0;
-            const INV: f64 = 64.0 * std::f64::consts::LOG2_E;
-            const SHIFT: f64 = 6_755_399_441_055_744.0;
-            let shift = _mm256_set1_pd(SHIFT);
-            let t = _mm256_add_pd(_mm256_mul_pd(x, _mm256_set1_pd(INV)), shift);
-            let kf = _mm256_sub_pd(t, shift);
-            let r = _mm256_sub_pd(
-                _mm256_sub_pd(x, _mm256_mul_pd(kf, _mm256_set1_pd(LN2_64_HI))),
-                _mm256_mul_pd(kf, _mm256_set1_pd(LN2_64_LO)),
-            );
-            // The low 52 bits of `t` hold 2^51 + k.
-            let bits = _mm256_and_si256(_mm256_castpd_si256(t), _mm256_set1_epi64x((1 << 52) - 1));
-            let j = _mm256_and_si256(bits, _mm256_set1_epi64x(63));
-            // (2^51 + k) >> 6 = 2^45 + floor(k / 64); the exponent field of 2^q is q + 1023.
-            let q = _mm256_sub_epi64(_mm256_srli_epi64(bits, 6), _mm256_set1_epi64x(1 << 45));
-            let scale = _mm256_castsi256_pd(_mm256_slli_epi64(
-                _mm256_add_epi64(q, _mm256_set1_epi64x(1023)),
-                52,
-            ));
-            let tab = _mm256_i64gather_pd::<8>(EXP2_TABLE.as_ptr(), j);
-            let one = _mm256_set1_pd(1.0);
-            let r2 = _mm256_mul_pd(r, r);
-            let a = _mm256_add_pd(one, r);
-            let b = _mm256_add_pd(
-                _mm256_set1_pd(0.5),
-                _mm256_mul_pd(r, _mm256_set1_pd(1.0 / 6.0)),
-            );
-            let c = _mm256_add_pd(
-                _mm256_set1_pd(1.0 / 24.0),
-                _mm256_mul_pd(r, _mm256_set1_pd(1.0 / 120.0)),
-            );
-            let p = _mm256_add_pd(a, _mm256_mul_pd(r2, _mm256_add_pd(b, _mm256_mul_pd(r2, c))));
-            let v = _mm256_mul_pd(scale, _mm256_mul_pd(tab, p));
-            // 0 below -708, as the scalar version returns.
-            let ok = _mm256_cmp_pd::<_CMP_NLT_UQ>(x, _mm256_set1_pd(-708.0));
-            _mm256_and_pd(ok, v)
+#[inline(always)]
+unsafe fn flush4<V: Vector>(f: &mut Finder<V>, out: &mut Out) {
+    // SAFETY: passed on from the caller.
+    unsafe {
+        match f.level {
+            Level::Avx512 => x86_avx512::flush4(f, out),
+            _ => x86_avx2::flush4(f, out),
         }
     }
+}
 
-    /// For `m` a 4-bit mask, the lanes set in it, in order (then zeros): the indices that
-    /// pack those lanes to the front.
-    const fn packing() -> ([[i32; 4]; 16], [[i32; 8]; 16]) {
-        let mut idx = [[0i32; 4]; 16];
-        let mut perm = [[0i32; 8]; 16];
-        let mut m = 0;
-        while m < 16 {
-            let (mut n, mut l) = (0, 0);
-            while l < 4 {
-                if m & (1 << l) != 0 {
-                    idx[m][n] = l as i32;
-                    perm[m][2 * n] = 2 * l as i32;
-                    perm[m][2 * n + 1] = 2 * l as i32 + 1;
-                    n += 1;
-                }
-                l += 1;
+/// The vector stages, compiled for the target features `$features` (see `Level`).
+#[cfg(target_arch = "x86_64")]
+macro_rules! x86_kernels {
+    ($features:literal) => {
+        use super::super::kernel::EXP2_TABLE;
+        use super::*;
+        use std::arch::x86_64::*;
+
+        /// `exp_neg` of four lanes, with its operations in its order.
+        #[target_feature(enable = $features)]
+        unsafe fn exp_neg4(x: __m256d) -> __m256d {
+            // SAFETY: the only memory access is the gather, of indices 0..64 into a table of 64.
+            unsafe {
+                const LN2_64_HI: f64 = 6.931_471_803_691_238_2e-1 / 64.0;
+                const LN2_64_LO: f64 = 1.908_214_929_270_587_7e-10 / 64.0;
+                const INV: f64 = 64.0 * std::f64::consts::LOG2_E;
+                const SHIFT: f64 = 6_755_399_441_055_744.0;
+                let shift = _mm256_set1_pd(SHIFT);
+                let t = _mm256_add_pd(_mm256_mul_pd(x, _mm256_set1_pd(INV)), shift);
+                let kf = _mm256_sub_pd(t, shift);
+                let r = _mm256_sub_pd(
+                    _mm256_sub_pd(x, _mm256_mul_pd(kf, _mm256_set1_pd(LN2_64_HI))),
+                    _mm256_mul_pd(kf, _mm256_set1_pd(LN2_64_LO)),
+                );
+                // The low 52 bits of `t` hold 2^51 + k.
+                let bits =
+                    _mm256_and_si256(_mm256_castpd_si256(t), _mm256_set1_epi64x((1 << 52) - 1));
+                let j = _mm256_and_si256(bits, _mm256_set1_epi64x(63));
+                // (2^51 + k) >> 6 = 2^45 + floor(k / 64); the exponent field of 2^q is q + 1023.
+                let q = _mm256_sub_epi64(_mm256_srli_epi64(bits, 6), _mm256_set1_epi64x(1 << 45));
+                let scale = _mm256_castsi256_pd(_mm256_slli_epi64(
+                    _mm256_add_epi64(q, _mm256_set1_epi64x(1023)),
+                    52,
+                ));
+                let tab = _mm256_i64gather_pd::<8>(EXP2_TABLE.as_ptr(), j);
+                let one = _mm256_set1_pd(1.0);
+                let r2 = _mm256_mul_pd(r, r);
+                let a = _mm256_add_pd(one, r);
+                let b = _mm256_add_pd(
+                    _mm256_set1_pd(0.5),
+                    _mm256_mul_pd(r, _mm256_set1_pd(1.0 / 6.0)),
+                );
+                let c = _mm256_add_pd(
+                    _mm256_set1_pd(1.0 / 24.0),
+                    _mm256_mul_pd(r, _mm256_set1_pd(1.0 / 120.0)),
+                );
+                let p = _mm256_add_pd(a, _mm256_mul_pd(r2, _mm256_add_pd(b, _mm256_mul_pd(r2, c))));
+                let v = _mm256_mul_pd(scale, _mm256_mul_pd(tab, p));
+                // 0 below -708, as the scalar version returns.
+                let ok = _mm256_cmp_pd::<_CMP_NLT_UQ>(x, _mm256_set1_pd(-708.0));
+                _mm256_and_pd(ok, v)
             }
-            m += 1;
         }
-        (idx, perm)
-    }
-    const PACKING: ([[i32; 4]; 16], [[i32; 8]; 16]) = packing();
 
-    /// Stage one: the candidates `s..e` of `f.run` whose `r^2` lies inside either cutoff,
-    /// packed in order into `f`'s buffer (flushed through stage two when it fills).
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn find4<V: Vector>(
-        f: &mut Finder<V>,
-        xi: DVec2,
-        x: &[DVec2],
-        s: usize,
-        e: usize,
-        out: &mut Out,
-    ) {
-        // SAFETY: the caller checked `e <= x.len() == at.len()`: the loads below read entries
-        // `j..j + 4` with `j + 4 <= e`; the buffer stores write `len..len + 4` with
-        // `len <= HITS` (flushed before).
-        unsafe {
-            let (xi_, yi) = (_mm256_set1_pd(xi.x), _mm256_set1_pd(xi.y));
-            let cut_i = _mm256_set1_pd(f.run.ati.r2_cut);
-            let at = f.run.at.as_ptr() as *const f64;
-            let lanes4 = _mm256_setr_epi64x(0, 4, 8, 12);
-            let mut j = s;
-            while j + 4 <= e {
-                let p = x.as_ptr().add(j) as *const f64;
-                let a = _mm256_loadu_pd(p);
-                let b = _mm256_loadu_pd(p.add(4));
-                let xs = _mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_unpacklo_pd(a, b));
-                let ys = _mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_unpackhi_pd(a, b));
-                let dx = _mm256_sub_pd(xi_, xs);
-                let dy = _mm256_sub_pd(yi, ys);
-                let r2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
-                // r2_cut is the fourth field of each `AtH`.
-                let cut_j = _mm256_i64gather_pd::<8>(at.add(4 * j + 3), lanes4);
-                let hit = _mm256_or_pd(
-                    _mm256_cmp_pd::<_CMP_LT_OQ>(r2, cut_i),
-                    _mm256_cmp_pd::<_CMP_LT_OQ>(r2, cut_j),
-                );
-                let m = _mm256_movemask_pd(hit) as usize;
-                if f.len > HITS {
-                    flush4(f, out);
+        /// For `m` a 4-bit mask, the lanes set in it, in order (then zeros): the indices that
+        /// pack those lanes to the front.
+        const fn packing() -> ([[i32; 4]; 16], [[i32; 8]; 16]) {
+            let mut idx = [[0i32; 4]; 16];
+            let mut perm = [[0i32; 8]; 16];
+            let mut m = 0;
+            while m < 16 {
+                let (mut n, mut l) = (0, 0);
+                while l < 4 {
+                    if m & (1 << l) != 0 {
+                        idx[m][n] = l as i32;
+                        perm[m][2 * n] = 2 * l as i32;
+                        perm[m][2 * n + 1] = 2 * l as i32 + 1;
+                        n += 1;
+                    }
+                    l += 1;
                 }
-                let (idx, perm) = (&PACKING.0[m], &PACKING.1[m]);
-                let js = _mm_add_epi32(
-                    _mm_set1_epi32(j as i32),
-                    _mm_loadu_si128(idx.as_ptr() as *const __m128i),
-                );
-                _mm_storeu_si128(f.j.as_mut_ptr().add(f.len) as *mut __m128i, js);
-                let packed = _mm256_permutevar8x32_ps(
-                    _mm256_castpd_ps(r2),
-                    _mm256_loadu_si256(perm.as_ptr() as *const __m256i),
-                );
-                _mm256_storeu_pd(f.r2.as_mut_ptr().add(f.len), _mm256_castps_pd(packed));
-                f.len += m.count_ones() as usize;
-                j += 4;
+                m += 1;
             }
-            while j < e {
-                let r2 = (f.run.xi - f.run.x[j]).norm2();
-                if r2 < f.run.ati.r2_cut || r2 < f.run.at[j].r2_cut {
+            (idx, perm)
+        }
+        const PACKING: ([[i32; 4]; 16], [[i32; 8]; 16]) = packing();
+
+        /// Stage one: the candidates `s..e` of `f.run` whose `r^2` lies inside either cutoff,
+        /// packed in order into `f`'s buffer (flushed through stage two when it fills).
+        #[target_feature(enable = $features)]
+        pub(super) unsafe fn find4<V: Vector>(
+            f: &mut Finder<V>,
+            xi: DVec2,
+            x: &[DVec2],
+            s: usize,
+            e: usize,
+            out: &mut Out,
+        ) {
+            // SAFETY: the caller checked `e <= x.len() == at.len()`: the loads below read entries
+            // `j..j + 4` with `j + 4 <= e`; the buffer stores write `len..len + 4` with
+            // `len <= HITS` (flushed before).
+            unsafe {
+                let (xi_, yi) = (_mm256_set1_pd(xi.x), _mm256_set1_pd(xi.y));
+                let cut_i = _mm256_set1_pd(f.run.ati.r2_cut);
+                let at = f.run.at.as_ptr() as *const f64;
+                let lanes4 = _mm256_setr_epi64x(0, 4, 8, 12);
+                let mut j = s;
+                while j + 4 <= e {
+                    let p = x.as_ptr().add(j) as *const f64;
+                    let a = _mm256_loadu_pd(p);
+                    let b = _mm256_loadu_pd(p.add(4));
+                    let xs = _mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_unpacklo_pd(a, b));
+                    let ys = _mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_unpackhi_pd(a, b));
+                    let dx = _mm256_sub_pd(xi_, xs);
+                    let dy = _mm256_sub_pd(yi, ys);
+                    let r2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+                    // r2_cut is the fourth field of each `AtH`.
+                    let cut_j = _mm256_i64gather_pd::<8>(at.add(4 * j + 3), lanes4);
+                    let hit = _mm256_or_pd(
+                        _mm256_cmp_pd::<_CMP_LT_OQ>(r2, cut_i),
+                        _mm256_cmp_pd::<_CMP_LT_OQ>(r2, cut_j),
+                    );
+                    let m = _mm256_movemask_pd(hit) as usize;
                     if f.len > HITS {
                         flush4(f, out);
                     }
-                    f.j[f.len] = j as u32;
-                    f.r2[f.len] = r2;
-                    f.len += 1;
-                }
-                j += 1;
-            }
-        }
-    }
-
-    /// Stage two: `W` and `h dW/dh` at both smoothing lengths of the buffered hits, four at a
-    /// time, handed to `out` in order; empties the buffer.
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn flush4<V: Vector>(f: &mut Finder<V>, out: &mut Out) {
-        let len = f.len;
-        // Pad the last group with copies of a real hit outside every cutoff.
-        let pad = len.next_multiple_of(4);
-        for k in len..pad {
-            f.j[k] = f.j[0];
-            f.r2[k] = f64::INFINITY;
-        }
-        let run = f.run;
-        let fluid_only = run.role_i != role::FLUID;
-        assert!(out.wis.len() == out.js.len() && out.wjs.len() == out.js.len());
-        // SAFETY: every buffered `j` indexes `at` (checked by the caller); the buffer loads
-        // read `k..k + 4` with `k + 4 <= pad <= HITS + 4`; the list stores write
-        // `c..c + 4` with `c + 4 <= js.len() == wis.len() == wjs.len()`; `nacc[j - base]` is
-        // indexed (bounds-checked) before its pointer is taken.
-        unsafe {
-            let ai = &run.ati;
-            let (inv_i, sig_i, cut_i) = (
-                _mm256_set1_pd(ai.inv_h2),
-                _mm256_set1_pd(ai.sigma),
-                _mm256_set1_pd(ai.r2_cut),
-            );
-            let dim = _mm256_set1_pd(run.kernel.dim() as f64);
-            let neg = _mm256_set1_pd(-0.0);
-            let two = _mm256_set1_pd(2.0);
-            let zero = _mm256_setzero_pd();
-            let at = run.at.as_ptr() as *const f64;
-            let mut k = 0;
-            while k < len {
-                let js = _mm_loadu_si128(f.j.as_ptr().add(k) as *const __m128i);
-                let r2 = _mm256_loadu_pd(f.r2.as_ptr().add(k));
-                let i4 = _mm_slli_epi32::<2>(js);
-                let inv_j = _mm256_i32gather_pd::<8>(at.add(1), i4);
-                let sig_j = _mm256_i32gather_pd::<8>(at.add(2), i4);
-                let cut_j = _mm256_i32gather_pd::<8>(at.add(3), i4);
-                let in_i = _mm256_cmp_pd::<_CMP_LT_OQ>(r2, cut_i);
-                let in_j = _mm256_cmp_pd::<_CMP_LT_OQ>(r2, cut_j);
-                let q2i = _mm256_mul_pd(r2, inv_i);
-                let q2j = _mm256_mul_pd(r2, inv_j);
-                let wi = _mm256_and_pd(
-                    in_i,
-                    _mm256_mul_pd(sig_i, exp_neg4(_mm256_xor_pd(q2i, neg))),
-                );
-                let wj = _mm256_and_pd(
-                    in_j,
-                    _mm256_mul_pd(sig_j, exp_neg4(_mm256_xor_pd(q2j, neg))),
-                );
-                let dwi = _mm256_and_pd(
-                    in_i,
-                    _mm256_mul_pd(wi, _mm256_sub_pd(_mm256_mul_pd(two, q2i), dim)),
-                );
-                let dwj = _mm256_and_pd(
-                    in_j,
-                    _mm256_mul_pd(wj, _mm256_sub_pd(_mm256_mul_pd(two, q2j), dim)),
-                );
-                let mut l = [[0.0f64; 4]; 5];
-                _mm256_storeu_pd(l[0].as_mut_ptr(), wi);
-                _mm256_storeu_pd(l[1].as_mut_ptr(), dwi);
-                // Four hits of a fluid particle, all listed (r > 0), with room in the list:
-                // `Out::pair` four times, its sums in the same order, its stores as vectors.
-                let c = out.count;
-                let all_listed = !fluid_only
-                    && k + 4 <= len
-                    && _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(r2, zero)) == 0b1111
-                    && c + 4 <= out.js.len();
-                if all_listed {
-                    // [w_j, dw_j] of hits 0 and 2, and of 1 and 3.
-                    let (even, odd) = (_mm256_unpacklo_pd(wj, dwj), _mm256_unpackhi_pd(wj, dwj));
-                    let nj = [
-                        _mm256_castpd256_pd128(even),
-                        _mm256_castpd256_pd128(odd),
-                        _mm256_extractf128_pd::<1>(even),
-                        _mm256_extractf128_pd::<1>(odd),
-                    ];
-                    for (lane, nj) in nj.into_iter().enumerate() {
-                        out.sum[0] += l[0][lane];
-                        out.sum[1] += l[1][lane];
-                        let jj = f.j[k + lane] as usize;
-                        let o = out.nacc[jj - out.base].as_mut_ptr();
-                        _mm_storeu_pd(o, _mm_add_pd(_mm_loadu_pd(o), nj));
-                    }
-                    _mm_storeu_si128(
-                        out.js.as_mut_ptr().add(c) as *mut __m128i,
-                        _mm_loadu_si128(f.j.as_ptr().add(k) as *const __m128i),
+                    let (idx, perm) = (&PACKING.0[m], &PACKING.1[m]);
+                    let js = _mm_add_epi32(
+                        _mm_set1_epi32(j as i32),
+                        _mm_loadu_si128(idx.as_ptr() as *const __m128i),
                     );
-                    _mm256_storeu_pd(out.wis.as_mut_ptr().add(c), wi);
-                    _mm256_storeu_pd(out.wjs.as_mut_ptr().add(c), wj);
-                    out.count = c + 4;
-                    k += 4;
-                    continue;
+                    _mm_storeu_si128(f.j.as_mut_ptr().add(f.len) as *mut __m128i, js);
+                    let packed = _mm256_permutevar8x32_ps(
+                        _mm256_castpd_ps(r2),
+                        _mm256_loadu_si256(perm.as_ptr() as *const __m256i),
+                    );
+                    _mm256_storeu_pd(f.r2.as_mut_ptr().add(f.len), _mm256_castps_pd(packed));
+                    f.len += m.count_ones() as usize;
+                    j += 4;
                 }
-                _mm256_storeu_pd(l[2].as_mut_ptr(), wj);
-                _mm256_storeu_pd(l[3].as_mut_ptr(), dwj);
-                _mm256_storeu_pd(l[4].as_mut_ptr(), r2);
-                for lane in 0..(len - k).min(4) {
-                    let jj = f.j[k + lane] as usize;
-                    let listed = l[4][lane] > 0.0 && (!fluid_only || run.roles[jj] == role::FLUID);
-                    out.pair(jj, [l[0][lane], l[1][lane], l[2][lane], l[3][lane]], listed);
+                while j < e {
+                    let r2 = (f.run.xi - f.run.x[j]).norm2();
+                    if r2 < f.run.ati.r2_cut || r2 < f.run.at[j].r2_cut {
+                        if f.len > HITS {
+                            flush4(f, out);
+                        }
+                        f.j[f.len] = j as u32;
+                        f.r2[f.len] = r2;
+                        f.len += 1;
+                    }
+                    j += 1;
                 }
-                k += 4;
             }
         }
-        f.len = 0;
-    }
+
+        /// Stage two: `W` and `h dW/dh` at both smoothing lengths of the buffered hits, four at a
+        /// time, handed to `out` in order; empties the buffer.
+        #[target_feature(enable = $features)]
+        pub(super) unsafe fn flush4<V: Vector>(f: &mut Finder<V>, out: &mut Out) {
+            let len = f.len;
+            // Pad the last group with copies of a real hit outside every cutoff.
+            let pad = len.next_multiple_of(4);
+            for k in len..pad {
+                f.j[k] = f.j[0];
+                f.r2[k] = f64::INFINITY;
+            }
+            let run = f.run;
+            let fluid_only = run.role_i != role::FLUID;
+            assert!(out.wis.len() == out.js.len() && out.wjs.len() == out.js.len());
+            // SAFETY: every buffered `j` indexes `at` (checked by the caller); the buffer loads
+            // read `k..k + 4` with `k + 4 <= pad <= HITS + 4`; the list stores write
+            // `c..c + 4` with `c + 4 <= js.len() == wis.len() == wjs.len()`; `nacc[j - base]` is
+            // indexed (bounds-checked) before its pointer is taken.
+            unsafe {
+                let ai = &run.ati;
+                let (inv_i, sig_i, cut_i) = (
+                    _mm256_set1_pd(ai.inv_h2),
+                    _mm256_set1_pd(ai.sigma),
+                    _mm256_set1_pd(ai.r2_cut),
+                );
+                let dim = _mm256_set1_pd(run.kernel.dim() as f64);
+                let neg = _mm256_set1_pd(-0.0);
+                let two = _mm256_set1_pd(2.0);
+                let zero = _mm256_setzero_pd();
+                let at = run.at.as_ptr() as *const f64;
+                let mut k = 0;
+                while k < len {
+                    let js = _mm_loadu_si128(f.j.as_ptr().add(k) as *const __m128i);
+                    let r2 = _mm256_loadu_pd(f.r2.as_ptr().add(k));
+                    let i4 = _mm_slli_epi32::<2>(js);
+                    let inv_j = _mm256_i32gather_pd::<8>(at.add(1), i4);
+                    let sig_j = _mm256_i32gather_pd::<8>(at.add(2), i4);
+                    let cut_j = _mm256_i32gather_pd::<8>(at.add(3), i4);
+                    let in_i = _mm256_cmp_pd::<_CMP_LT_OQ>(r2, cut_i);
+                    let in_j = _mm256_cmp_pd::<_CMP_LT_OQ>(r2, cut_j);
+                    let q2i = _mm256_mul_pd(r2, inv_i);
+                    let q2j = _mm256_mul_pd(r2, inv_j);
+                    let wi = _mm256_and_pd(
+                        in_i,
+                        _mm256_mul_pd(sig_i, exp_neg4(_mm256_xor_pd(q2i, neg))),
+                    );
+                    let wj = _mm256_and_pd(
+                        in_j,
+                        _mm256_mul_pd(sig_j, exp_neg4(_mm256_xor_pd(q2j, neg))),
+                    );
+                    let dwi = _mm256_and_pd(
+                        in_i,
+                        _mm256_mul_pd(wi, _mm256_sub_pd(_mm256_mul_pd(two, q2i), dim)),
+                    );
+                    let dwj = _mm256_and_pd(
+                        in_j,
+                        _mm256_mul_pd(wj, _mm256_sub_pd(_mm256_mul_pd(two, q2j), dim)),
+                    );
+                    let mut l = [[0.0f64; 4]; 5];
+                    _mm256_storeu_pd(l[0].as_mut_ptr(), wi);
+                    _mm256_storeu_pd(l[1].as_mut_ptr(), dwi);
+                    // Four hits of a fluid particle, all listed (r > 0), with room in the list:
+                    // `Out::pair` four times, its sums in the same order, its stores as vectors.
+                    let c = out.count;
+                    let all_listed = !fluid_only
+                        && k + 4 <= len
+                        && _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(r2, zero)) == 0b1111
+                        && c + 4 <= out.js.len();
+                    if all_listed {
+                        // [w_j, dw_j] of hits 0 and 2, and of 1 and 3.
+                        let (even, odd) =
+                            (_mm256_unpacklo_pd(wj, dwj), _mm256_unpackhi_pd(wj, dwj));
+                        let nj = [
+                            _mm256_castpd256_pd128(even),
+                            _mm256_castpd256_pd128(odd),
+                            _mm256_extractf128_pd::<1>(even),
+                            _mm256_extractf128_pd::<1>(odd),
+                        ];
+                        for (lane, nj) in nj.into_iter().enumerate() {
+                            out.sum[0] += l[0][lane];
+                            out.sum[1] += l[1][lane];
+                            let jj = f.j[k + lane] as usize;
+                            let o = out.nacc[jj - out.base].as_mut_ptr();
+                            _mm_storeu_pd(o, _mm_add_pd(_mm_loadu_pd(o), nj));
+                        }
+                        _mm_storeu_si128(
+                            out.js.as_mut_ptr().add(c) as *mut __m128i,
+                            _mm_loadu_si128(f.j.as_ptr().add(k) as *const __m128i),
+                        );
+                        _mm256_storeu_pd(out.wis.as_mut_ptr().add(c), wi);
+                        _mm256_storeu_pd(out.wjs.as_mut_ptr().add(c), wj);
+                        out.count = c + 4;
+                        k += 4;
+                        continue;
+                    }
+                    _mm256_storeu_pd(l[2].as_mut_ptr(), wj);
+                    _mm256_storeu_pd(l[3].as_mut_ptr(), dwj);
+                    _mm256_storeu_pd(l[4].as_mut_ptr(), r2);
+                    for lane in 0..(len - k).min(4) {
+                        let jj = f.j[k + lane] as usize;
+                        let listed =
+                            l[4][lane] > 0.0 && (!fluid_only || run.roles[jj] == role::FLUID);
+                        out.pair(jj, [l[0][lane], l[1][lane], l[2][lane], l[3][lane]], listed);
+                    }
+                    k += 4;
+                }
+            }
+            f.len = 0;
+        }
+    };
 }
+
+per_level!(x86_kernels);

@@ -119,6 +119,8 @@ pub struct Simulation<V: Vector> {
     edot: Vec<f64>,
     // Per-step scratch, kept so a step allocates nothing once warm.
     packed: Vec<Packed<V>>,
+    /// Each particle's share of a sweep's work (`pack`), for cutting the sweep into chunks.
+    cost: Vec<u8>,
     acc: Vec<Acc<V>>,
     h: Vec<f64>,
     at: Vec<AtH>,
@@ -140,8 +142,8 @@ pub struct Simulation<V: Vector> {
     perm_boundary: Vec<bool>,
     grid: CellGrid,
     lists: NeighbourLists,
-    /// The AVX2 loops may run (`simd::available`; same results as the scalar ones).
-    avx2: bool,
+    /// The vector loops that run (`simd::Level`; all give the scalar loops' results).
+    simd: simd::Level,
     /// Where the chunks of `sweep` start, and the particle count.
     chunk_bounds: Vec<usize>,
     /// `sweep` may pipeline the passes (where there are chunks enough).
@@ -543,7 +545,7 @@ fn pair_terms<V: Vector>(
 ) {
     let sum = ctx
         .kernel
-        .run(packed, i, list, (&mut *acc, base), ctx.walk.avx2);
+        .run(packed, i, list, (&mut *acc, base), ctx.walk.simd);
     acc[i - base].add(&sum);
 }
 
@@ -592,7 +594,7 @@ struct Walk<'a, V> {
     x: &'a [V],
     at: &'a [AtH],
     roles: &'a [u8],
-    avx2: bool,
+    simd: simd::Level,
 }
 
 impl<'a, V: Vector> Walk<'a, V> {
@@ -645,7 +647,7 @@ impl<'a, V: Vector> Walk<'a, V> {
             wjs,
             count: 0,
         };
-        let mut finder = simd::Finder::new(&run, self.avx2);
+        let mut finder = simd::Finder::new(&run, self.simd);
         self.grid
             .for_each_later_run(i, |s, e| finder.run(s, e, &mut out));
         finder.finish(&mut out);
@@ -747,6 +749,7 @@ impl<V: Vector> Simulation<V> {
             ndot: vec![0.0; np],
             edot: vec![0.0; np],
             packed: Vec::with_capacity(np),
+            cost: Vec::with_capacity(np),
             acc: vec![Acc::default(); np],
             h: vec![0.0; np],
             at: Vec::with_capacity(np),
@@ -765,7 +768,7 @@ impl<V: Vector> Simulation<V> {
             perm_phase: Vec::with_capacity(np),
             perm_boundary: Vec::with_capacity(np),
             grid: CellGrid::default(),
-            avx2: simd::available(),
+            simd: simd::Level::best(),
             chunk_bounds: Vec::new(),
             pipelined: true,
             lists: NeighbourLists {
@@ -817,10 +820,10 @@ impl<V: Vector> Simulation<V> {
         self.params
     }
 
-    /// Lets the AVX2 pair loops run where the CPU has AVX2 (the default), or not: both give
-    /// the same bits.
-    pub fn set_simd(&mut self, on: bool) {
-        self.avx2 = on && simd::available();
+    /// Runs the vector loops at `level`, or the best below it that the CPU has (by default,
+    /// the best): all levels give the same bits.
+    pub fn set_simd(&mut self, level: simd::Level) {
+        self.simd = level.supported();
     }
 
     /// Lets the sweep pipeline the neighbour and pair passes where it has chunks enough (the
@@ -829,9 +832,9 @@ impl<V: Vector> Simulation<V> {
         self.pipelined = on;
     }
 
-    /// Whether the AVX2 pair loops run.
-    pub fn simd(&self) -> bool {
-        self.avx2
+    /// The vector loops that run.
+    pub fn simd(&self) -> simd::Level {
+        self.simd
     }
 
     /// New dissipation parameters, used from the next step on.
@@ -923,32 +926,44 @@ impl<V: Vector> Simulation<V> {
 
     /// Each particle's `role` in this evaluation, from the cells around it.
     fn assign_roles(&mut self) {
+        let (np, par) = (self.boundary.len(), self.par());
         let boundary = &self.boundary;
-        if !boundary.iter().any(|&b| b) {
-            self.role.clear();
-            self.role.resize(boundary.len(), role::FLUID);
+        self.role.resize(np, role::FLUID);
+        let walls = if par {
+            boundary.par_iter().any(|&b| b)
+        } else {
+            boundary.iter().any(|&b| b)
+        };
+        if !walls {
+            self.role.fill(role::FLUID);
             return;
         }
         self.grid.near_marked(|j| !boundary[j], &mut self.near);
-        self.role.clear();
-        self.role
-            .extend(boundary.iter().zip(&self.near).map(|(&b, &near)| {
-                if !b {
+        let near = &self.near;
+        let first = |s: usize, roles: &mut [u8]| {
+            for (r, (&b, &near)) in roles.iter_mut().zip(boundary[s..].iter().zip(&near[s..])) {
+                *r = if !b {
                     role::FLUID
                 } else if near {
                     role::NEAR
                 } else {
                     role::IDLE
-                }
-            }));
+                };
+            }
+        };
+        bands::chunks(&mut self.role[..], 0, np, PARALLEL_CHUNK, par, &first);
         let roles = &self.role;
         self.grid
             .near_marked(|j| roles[j] <= role::NEAR, &mut self.near);
-        for (r, &near) in self.role.iter_mut().zip(&self.near) {
-            if *r == role::IDLE && near {
-                *r = role::HALO;
+        let near = &self.near;
+        let halo = |s: usize, roles: &mut [u8]| {
+            for (r, &near) in roles.iter_mut().zip(&near[s..]) {
+                if *r == role::IDLE && near {
+                    *r = role::HALO;
+                }
             }
-        }
+        };
+        bands::chunks(&mut self.role[..], 0, np, PARALLEL_CHUNK, par, &halo);
     }
 
     /// `h = eta n^(-1/d)` of every particle, from the current `n`.
@@ -978,26 +993,9 @@ impl<V: Vector> Simulation<V> {
         let piped = self.pipelined && self.bounds.len() > MIN_PIPED_BANDS;
         if piped {
             // Chunks of whole bands, fixed by the particles alone (not the thread count), of
-            // about equal work: a fluid particle has all its pairs, twice as dear where it
-            // moves (its pairs with approaching partners take the dissipation terms), a
-            // boundary one next to the fluid about half, one further out only its sums.
-            let (roles, packed) = (&self.role, &self.packed);
-            let work = |s: usize, e: usize| {
-                let cost = |i: usize| match roles[i] {
-                    role::FLUID => {
-                        let p = &packed[i];
-                        if p.v.norm2() > 1e-16 * p.c * p.c {
-                            8
-                        } else {
-                            4
-                        }
-                    }
-                    role::NEAR => 2,
-                    role::HALO => 1,
-                    _ => 0,
-                };
-                (s..e).map(cost).sum::<usize>()
-            };
+            // about equal work (`pack`'s costs).
+            let cost = &self.cost;
+            let work = |s: usize, e: usize| cost[s..e].iter().map(|&c| c as usize).sum();
             bands::group(&self.bounds, CHUNK_BANDS, work, &mut self.chunk_bounds);
         }
         let mut acc = std::mem::take(&mut self.acc);
@@ -1018,7 +1016,7 @@ impl<V: Vector> Simulation<V> {
                 x: &self.x,
                 at: &self.at,
                 roles: &self.role,
-                avx2: self.avx2,
+                simd: self.simd,
             }
             .check();
             let ctx = ChunkCtx {
@@ -1146,10 +1144,28 @@ impl<V: Vector> Simulation<V> {
                 || !p.x.is_finite()
                 || !p.v.is_finite()
         };
-        let task = |s: usize, (packed, at): (&mut [Packed<V>], &mut [AtH])| {
+        // A particle's share of the sweep's work: a fluid particle has all its pairs, twice
+        // as dear where it moves (its pairs with approaching partners take the dissipation
+        // terms), a boundary one next to the fluid about half, one further out only its sums.
+        let roles = &self.role;
+        let cost = |i: usize, p: &Packed<V>| match roles[i] {
+            role::FLUID => {
+                if p.v.norm2() > 1e-16 * p.c * p.c {
+                    8
+                } else {
+                    4
+                }
+            }
+            role::NEAR => 2,
+            role::HALO => 1,
+            _ => 0,
+        };
+        type Out<'a, V> = (&'a mut [Packed<V>], (&'a mut [AtH], &'a mut [u8]));
+        let task = |s: usize, (packed, (at, costs)): Out<'_, V>| {
             let mut first = usize::MAX;
-            for (k, (p, at)) in packed.iter_mut().zip(at).enumerate() {
+            for (k, ((p, at), w)) in packed.iter_mut().zip(at).zip(costs).enumerate() {
                 (*p, *at) = one(s + k);
+                *w = cost(s + k, p);
                 if first == usize::MAX && bad(p) {
                     first = s + k;
                 }
@@ -1159,7 +1175,8 @@ impl<V: Vector> Simulation<V> {
         let (np, par) = (x.len(), self.par());
         self.packed.resize(np, Packed::default());
         self.at.resize(np, AtH::default());
-        let window = (&mut self.packed[..], &mut self.at[..]);
+        self.cost.resize(np, 0);
+        let window = (&mut self.packed[..], (&mut self.at[..], &mut self.cost[..]));
         let first = bands::reduce(window, 0, np, PARALLEL_CHUNK, par, &task, &usize::min);
         let bad = (first < np).then_some(first);
         if let Some(i) = bad {

@@ -9,7 +9,7 @@
 //!    fixed `dt` shrinks with the spacing above the case file's own resolution: see
 //!    [`ladder_dt`]);
 //! 2. thread scaling (`threads.csv`): the 2D chamber stepped a fixed number of steps in rayon
-//!    pools of 1 and 2 threads, interleaved, best of two, and a check that both give
+//!    pools of 1 and 2 threads, interleaved, best of three, and a check that both give
 //!    bit-identical particle fields;
 //! 3. size scaling (`sizes.csv`): 2D lattices of 1e4 to 1e6 particles, cost per particle-step
 //!    and per pair interaction.
@@ -105,9 +105,9 @@ const CHAMBER_QUICK_T_END: f64 = 0.05;
 /// after one untimed warm-up step, each measurement repeated (interleaved) this many times.
 const THREADS_RESOLUTION: i64 = 50;
 const THREAD_COUNTS: [usize; 2] = [1, 2];
-const THREADS_STEPS: u64 = 20;
+const THREADS_STEPS: u64 = 50;
 const THREADS_STEPS_QUICK: u64 = 10;
-const THREADS_REPEATS: usize = 2;
+const THREADS_REPEATS: usize = 3;
 
 /// Size scaling: (target particles, per_unit_length with (6 r)^2 near the target).
 const SIZES: [(f64, i64); 5] = [(1e4, 17), (3e4, 29), (1e5, 53), (3e5, 91), (1e6, 167)];

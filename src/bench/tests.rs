@@ -185,7 +185,10 @@ fn table_flags_select_what_runs() {
     );
     assert!(all.threads.is_some());
     assert_eq!(all.sizes.len(), SIZES.len());
-    assert_eq!(all.runs(), 15 + 4 + 5);
+    assert_eq!(
+        all.runs() as usize,
+        15 + THREAD_COUNTS.len() * THREADS_REPEATS + SIZES.len()
+    );
 
     let threads = plan(&BenchArgs {
         threads_scaling: true,

@@ -66,40 +66,57 @@ pub fn phase<W: Window>(
     if parity >= bands {
         return;
     }
-    let (_, rest) = out.split(bounds[parity]);
+    let band = |k: usize| parity + 2 * k;
+    let span = |k: usize| (bounds[band(k)], bounds[(band(k) + 2).min(bands)]);
     let count = (bands - parity).div_ceil(2);
-    run(rest, bounds, parity, 0, count, par, task);
+    spans(out, count, &span, par, &|k, base, w| task(band(k), base, w));
 }
 
-/// Tasks `k0..k1` of a phase (band `parity + 2 k`), `out` starting at the first one's band.
-fn run<W: Window>(
+/// Runs `task(k, lo, window)` for `k in 0..count`, where `(lo, hi) = span(k)` and `window`
+/// covers the particles `lo..hi` of `out` (which starts at particle 0). The spans must be in
+/// order and disjoint (`span(k).1 <= span(k + 1).0`), so the order the tasks run in changes
+/// nothing. In parallel when `par`.
+pub fn spans<W: Window>(
     out: W,
-    bounds: &[usize],
-    parity: usize,
-    k0: usize,
-    k1: usize,
+    count: usize,
+    span: &(impl Fn(usize) -> (usize, usize) + Sync),
     par: bool,
     task: &(impl Fn(usize, usize, W) + Sync),
 ) {
-    let band = |k: usize| parity + 2 * k;
-    let start = bounds[band(k0)];
+    if count > 0 {
+        run_spans(out, 0, 0, count, span, par, task);
+    }
+}
+
+/// Tasks `k0..k1` of `spans`, `out` starting at particle `start` (at most `span(k0).0`).
+fn run_spans<W: Window>(
+    out: W,
+    start: usize,
+    k0: usize,
+    k1: usize,
+    span: &(impl Fn(usize) -> (usize, usize) + Sync),
+    par: bool,
+    task: &(impl Fn(usize, usize, W) + Sync),
+) {
     if k1 - k0 == 1 {
-        let b = band(k0);
-        let end = bounds[(b + 2).min(bounds.len() - 1)];
-        let (window, _) = out.split(end - start);
-        task(b, start, window);
+        let (lo, hi) = span(k0);
+        let (_, rest) = out.split(lo - start);
+        let (window, _) = rest.split(hi - lo);
+        task(k0, lo, window);
         return;
     }
     let mid = (k0 + k1) / 2;
-    let (left, right) = out.split(bounds[band(mid)] - start);
+    let at = span(mid).0;
+    debug_assert!(span(mid - 1).1 <= at, "spans overlap");
+    let (left, right) = out.split(at - start);
     if par {
         join(
-            || run(left, bounds, parity, k0, mid, par, task),
-            || run(right, bounds, parity, mid, k1, par, task),
+            || run_spans(left, start, k0, mid, span, par, task),
+            || run_spans(right, at, mid, k1, span, par, task),
         );
     } else {
-        run(left, bounds, parity, k0, mid, par, task);
-        run(right, bounds, parity, mid, k1, par, task);
+        run_spans(left, start, k0, mid, span, par, task);
+        run_spans(right, at, mid, k1, span, par, task);
     }
 }
 
@@ -145,8 +162,8 @@ pub fn reduce<W: Window, R: Send>(
 /// Groups the bands of `bounds` into chunks of whole bands for a phase scatter over chunks:
 /// about one per `per_chunk` bands, their count a multiple of 8 where there are enough (so
 /// each phase's chunks divide evenly among 2, 4 or 8 threads), of about equal `weight(s, e)`
-/// (of the particles `s..e`), each at least two bands. `out[c]..out[c + 1]` are the particles
-/// of chunk `c`.
+/// (of the particles `s..e`), each at least three bands (so a chunk's first band, with its
+/// partners, and its last band are apart). `out[c]..out[c + 1]` are the particles of chunk `c`.
 pub fn group(
     bounds: &[usize],
     per_chunk: usize,
@@ -171,11 +188,11 @@ pub fn group(
     for b in 0..bands {
         sum += weight(bounds[b], bounds[b + 1]);
         let made = out.len();
-        // Cut after band b once the chunk's share is reached, leaving two bands a chunk (and
-        // cut anyway when a later cut would leave the rest too few).
-        let (left, need) = (bands - (b + 1), 2 * (chunks - made));
+        // Cut after band b once the chunk's share is reached, leaving three bands a chunk
+        // (and cut anyway when a later cut would leave the rest too few).
+        let (left, need) = (bands - (b + 1), 3 * (chunks - made));
         if made < chunks
-            && b + 1 - first >= 2
+            && b + 1 - first >= 3
             && left >= need
             && (sum * chunks >= total * made || left == need)
         {
@@ -230,7 +247,30 @@ mod tests {
         }
     }
 
-    /// Chunks cover every band once, in order, at least two bands each, in a multiple of 8
+    /// Each task of `spans` sees its own particles, at their indices, serially and in
+    /// parallel; the particles between spans are left alone.
+    #[test]
+    fn spans_give_each_task_its_particles() {
+        let n = 1000;
+        let span = |k: usize| (k * 100 + k % 3, k * 100 + 60 + 7 * (k % 5));
+        for par in [false, true] {
+            let mut a = vec![0usize; n];
+            let task = |k: usize, lo: usize, w: &mut [usize]| {
+                let (s, e) = span(k);
+                assert_eq!((lo, w.len()), (s, e - s));
+                for (i, v) in w.iter_mut().enumerate() {
+                    *v = lo + i + 1;
+                }
+            };
+            spans(&mut a[..], 10, &span, par, &task);
+            for (i, &v) in a.iter().enumerate() {
+                let inside = (0..10).any(|k| (span(k).0..span(k).1).contains(&i));
+                assert_eq!(v, if inside { i + 1 } else { 0 }, "par = {par}, i = {i}");
+            }
+        }
+    }
+
+    /// Chunks cover every band once, in order, at least three bands each, in a multiple of 8
     /// where the bands allow, with about equal weights.
     #[test]
     fn groups_are_whole_bands_of_about_equal_weight() {
@@ -252,7 +292,7 @@ mod tests {
             assert_eq!(*out.last().unwrap(), bands * 100);
             let chunks = out.len() - 1;
             for w in out.windows(2) {
-                assert!(w[1] - w[0] >= 200 || chunks == 1, "{bands}: {out:?}");
+                assert!(w[1] - w[0] >= 300 || chunks == 1, "{bands}: {out:?}");
                 assert_eq!(w[0] % 100, 0);
             }
             if bands >= 40 {

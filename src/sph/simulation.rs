@@ -282,6 +282,12 @@ impl<'a, V: Vector> ChunkCtx<'a, V> {
         } else {
             e
         };
+        // The last band of the chunk before.
+        let prev_last_start = if c > 0 {
+            self.bands[self.bands.partition_point(|&b| b < s) - 1]
+        } else {
+            s
+        };
         let even = c % 2 == 0;
         Chunk {
             ctx: self,
@@ -291,6 +297,7 @@ impl<'a, V: Vector> ChunkCtx<'a, V> {
             first_end,
             last_start,
             next_first_end,
+            prev_last_start,
             defer_first: even && c > 0,
             defer_last: even && c + 2 < self.bounds.len(),
             even,
@@ -304,10 +311,11 @@ impl<'a, V: Vector> ChunkCtx<'a, V> {
 /// `k`'s own sums are complete, its `n_sum`, `Omega` and pressure term, then the pairs of
 /// every particle whose last partner is `k` or earlier. An even chunk's first band gets sums
 /// from the odd chunk before it, which runs later, and its last band has partners in the odd
-/// chunk after it: their pairs wait for a third pass over the even chunks (`deferred`); the
-/// first band's `Omega` is completed by the odd chunk before. Every particle therefore
-/// receives its contributions in one order fixed by the particles alone, and the results are
-/// the same bits whatever the thread count.
+/// chunk after it: their pairs wait. The odd chunk on each side runs them once its own are
+/// done: the last band of the even chunk before, then the first band of the one after (whose
+/// `Omega` it has just completed). Chunks have three bands or more, so the odd chunks of a
+/// phase write apart. Every particle therefore receives its contributions in one order fixed
+/// by the particles alone, and the results are the same bits whatever the thread count.
 struct Chunk<'w, V> {
     ctx: &'w ChunkCtx<'w, V>,
     base: usize,
@@ -316,16 +324,18 @@ struct Chunk<'w, V> {
     first_end: usize,
     last_start: usize,
     next_first_end: usize,
+    prev_last_start: usize,
     defer_first: bool,
     defer_last: bool,
     even: bool,
 }
 
 impl<V: Vector> Chunk<'_, V> {
-    /// The sums, the per-particle terms and the pairs that need nothing of later chunks. The
-    /// lists of the pairs run here pass through `ring` (a few rows of particles' worth, so
-    /// they stay in cache); those of the deferred bands go to the slabs (as all do when the
-    /// sweep takes the sums alone, and no pair runs).
+    /// The sums, the per-particle terms and the pairs that need nothing of later chunks; in
+    /// an odd chunk, then the pairs its even neighbours deferred. The lists of the pairs run
+    /// here pass through `ring` (a few rows of particles' worth, so they stay in cache);
+    /// those of the deferred bands go to the slabs (as all do when the sweep takes the sums
+    /// alone, and no pair runs).
     fn main(mut self, ring: &mut Ring) {
         let (s, e) = (self.range.start, self.range.end);
         let p_end = if self.defer_last { self.last_start } else { e };
@@ -360,6 +370,17 @@ impl<V: Vector> Chunk<'_, V> {
             p_next += 1;
         }
         debug_assert!(!self.ctx.pairs || p_next == p_end);
+        if self.ctx.pairs && !self.even {
+            // Every partner of these is complete now: the last band of the chunk before (its
+            // partners there and in this chunk's first band), the first band of the chunk
+            // after (there and in its second band, which that chunk completed).
+            for i in self.prev_last_start..s {
+                self.pairs(i);
+            }
+            for i in e..self.next_first_end {
+                self.pairs(i);
+            }
+        }
     }
 
     /// The neighbour sums of `i`, its list into `ring`.
@@ -422,20 +443,6 @@ impl<V: Vector> Chunk<'_, V> {
     fn pairs_apart(mut self) {
         for i in self.range.clone() {
             self.pairs(i);
-        }
-    }
-
-    /// The pairs an even chunk left: those of its first band, then of its last.
-    fn deferred(mut self) {
-        if self.defer_first {
-            for i in self.range.start..self.first_end {
-                self.pairs(i);
-            }
-        }
-        if self.defer_last {
-            for i in self.last_start..self.range.end {
-                self.pairs(i);
-            }
         }
     }
 
@@ -1003,9 +1010,15 @@ impl<V: Vector> Simulation<V> {
         loop {
             let lists = &mut self.lists;
             let cap = lists.cap.max(1);
-            lists.j.resize(np * cap, 0);
-            lists.w_i.resize(np * cap, 0.0);
-            lists.w_j.resize(np * cap, 0.0);
+            if lists.j.len() != np * cap {
+                // Fresh zeroed allocations, not `resize`: the slabs are written before they
+                // are read, and only the deferred bands' slabs are used when the sweep
+                // pipelines, so the pages of the others are never touched (at 100 per unit
+                // the slabs span some 200 MB).
+                lists.j = vec![0; np * cap];
+                lists.w_i = vec![0.0; np * cap];
+                lists.w_j = vec![0.0; np * cap];
+            }
             lists.count.resize(np, 0);
             // Zeroed chunk by chunk (`Chunk::zero_sums`), and the pair sums started particle
             // by particle (`Chunk::start_pairs`).
@@ -1071,15 +1084,29 @@ impl<V: Vector> Simulation<V> {
             let main = |c: usize, base: usize, w: SweepWindow<'_, V>| {
                 RING.with_borrow_mut(|ring| ctx.chunk(c, base, w).main(ring))
             };
-            let deferred =
-                |c: usize, base: usize, w: SweepWindow<'_, V>| ctx.chunk(c, base, w).deferred();
             if piped {
                 let chunk_bounds = &self.chunk_bounds;
                 bands::phase(window!(), chunk_bounds, 0, par, &main);
-                bands::phase(window!(), chunk_bounds, 1, par, &main);
-                if pairs {
-                    bands::phase(window!(), chunk_bounds, 0, par, &deferred);
-                }
+                // Odd chunk `c` writes from the last band of chunk `c - 1` to the second band
+                // of chunk `c + 1` (the partners of that chunk's deferred first band).
+                let chunks = chunk_bounds.len() - 1;
+                let band_end = |i: usize| {
+                    let b = &self.bounds;
+                    b[b.partition_point(|&x| x <= i).min(b.len() - 1)]
+                };
+                let span = |k: usize| {
+                    let c = 2 * k + 1;
+                    let (s, e) = (chunk_bounds[c], chunk_bounds[c + 1]);
+                    let lo = self.bounds[self.bounds.partition_point(|&b| b < s) - 1];
+                    let hi = if c + 1 < chunks {
+                        band_end(band_end(e))
+                    } else {
+                        e
+                    };
+                    (lo, hi)
+                };
+                let odd = |k: usize, base: usize, w: SweepWindow<'_, V>| main(2 * k + 1, base, w);
+                bands::spans(window!(), chunks / 2, &span, par, &odd);
             } else {
                 // Each band a chunk: the sums of the even bands, then of the odd ones (which
                 // complete their own and the next band's), then the pairs likewise.

@@ -119,7 +119,7 @@ fn size_steps(target: f64) -> u64 {
     ((1e7 / target) as u64).clamp(10, 200)
 }
 /// Each size is timed this many times; the best counts (the machine is shared).
-const SIZE_REPEATS: usize = 2;
+const SIZE_REPEATS: usize = 3;
 /// The size runs go past the chamber's `t_end` at small sizes: a later end keeps them going.
 const SIZE_T_END: &str = "time.t_end=5.0";
 
@@ -312,7 +312,7 @@ fn thread_row(r: &ThreadRow) -> Vec<Cell> {
 
 fn sizes_table() -> Table {
     Table::new(
-        "Size scaling (2D chamber lattices, about 1e7 particle-steps after one warm-up step, best of 2)",
+        "Size scaling (2D chamber lattices, about 1e7 particle-steps after one warm-up step, best of 3)",
         &[
             ("target", 7),
             ("per_unit_length", 0),

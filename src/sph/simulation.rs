@@ -271,20 +271,41 @@ struct ChunkCtx<'a, V> {
     pairs: bool,
 }
 
+/// The end of the band that holds particle `i` (the particle count past the last band).
+fn band_end(bands: &[usize], i: usize) -> usize {
+    bands[bands.partition_point(|&b| b <= i).min(bands.len() - 1)]
+}
+
+/// The start of the band that ends at the band boundary `s > 0`.
+fn band_start_before(bands: &[usize], s: usize) -> usize {
+    bands[bands.partition_point(|&b| b < s) - 1]
+}
+
+/// The particles odd chunk `c` of a pipelined sweep writes: from the last band of chunk
+/// `c - 1` (whose pairs it runs) to the second band of chunk `c + 1` (the partners of that
+/// chunk's first band, whose pairs it runs too), or to its own end if it is the last.
+fn odd_span(chunks: &[usize], bands: &[usize], c: usize) -> (usize, usize) {
+    let (s, e) = (chunks[c], chunks[c + 1]);
+    let hi = if c + 2 < chunks.len() {
+        band_end(bands, band_end(bands, e))
+    } else {
+        e
+    };
+    (band_start_before(bands, s), hi)
+}
+
 impl<'a, V: Vector> ChunkCtx<'a, V> {
     fn chunk<'w>(&'w self, c: usize, base: usize, w: SweepWindow<'w, V>) -> Chunk<'w, V> {
         let (s, e) = (self.bounds[c], self.bounds[c + 1]);
-        // The chunk's first and last bands.
-        let first_end = self.bands[self.bands.partition_point(|&b| b <= s)];
-        let last_start = self.bands[self.bands.partition_point(|&b| b < e) - 1];
-        let next_first_end = if c + 2 < self.bounds.len() {
-            self.bands[self.bands.partition_point(|&b| b <= e)]
-        } else {
-            e
-        };
-        // The last band of the chunk before.
+        let bands = self.bands;
+        // The chunk's first and last bands, the first of the next and the last of the one
+        // before.
+        let first_end = band_end(bands, s);
+        let last_start = band_start_before(bands, e);
+        let has_next = c + 2 < self.bounds.len();
+        let next_first_end = if has_next { band_end(bands, e) } else { e };
         let prev_last_start = if c > 0 {
-            self.bands[self.bands.partition_point(|&b| b < s) - 1]
+            band_start_before(bands, s)
         } else {
             s
         };
@@ -299,7 +320,7 @@ impl<'a, V: Vector> ChunkCtx<'a, V> {
             next_first_end,
             prev_last_start,
             defer_first: even && c > 0,
-            defer_last: even && c + 2 < self.bounds.len(),
+            defer_last: even && has_next,
             even,
         }
     }
@@ -1087,26 +1108,10 @@ impl<V: Vector> Simulation<V> {
             if piped {
                 let chunk_bounds = &self.chunk_bounds;
                 bands::phase(window!(), chunk_bounds, 0, par, &main);
-                // Odd chunk `c` writes from the last band of chunk `c - 1` to the second band
-                // of chunk `c + 1` (the partners of that chunk's deferred first band).
-                let chunks = chunk_bounds.len() - 1;
-                let band_end = |i: usize| {
-                    let b = &self.bounds;
-                    b[b.partition_point(|&x| x <= i).min(b.len() - 1)]
-                };
-                let span = |k: usize| {
-                    let c = 2 * k + 1;
-                    let (s, e) = (chunk_bounds[c], chunk_bounds[c + 1]);
-                    let lo = self.bounds[self.bounds.partition_point(|&b| b < s) - 1];
-                    let hi = if c + 1 < chunks {
-                        band_end(band_end(e))
-                    } else {
-                        e
-                    };
-                    (lo, hi)
-                };
+                let odds = (chunk_bounds.len() - 1) / 2;
+                let span = |k: usize| odd_span(chunk_bounds, &self.bounds, 2 * k + 1);
                 let odd = |k: usize, base: usize, w: SweepWindow<'_, V>| main(2 * k + 1, base, w);
-                bands::spans(window!(), chunks / 2, &span, par, &odd);
+                bands::spans(window!(), odds, &span, par, &odd);
             } else {
                 // Each band a chunk: the sums of the even bands, then of the odd ones (which
                 // complete their own and the next band's), then the pairs likewise.

@@ -196,10 +196,7 @@ impl PairKernel {
             // every `j - base` listed indexes `packed` and `acc` (the band window), checked
             // in `run4`.
             k = unsafe {
-                match level {
-                    Level::Avx512 => x86_avx512::run4(self, p2, i, list, list2, &mut sum2),
-                    _ => x86_avx2::run4(self, p2, i, list, list2, &mut sum2),
-                }
+                super::simd::on_level!(level, |m| m::run4(self, p2, i, list, list2, &mut sum2))
             };
             sum = from_2d(sum2);
         }

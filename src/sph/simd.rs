@@ -84,6 +84,23 @@ macro_rules! per_level {
 }
 pub(crate) use per_level;
 
+/// `$call` with `$m` naming the `per_level!` module of a vector `$level` (not `Scalar`).
+macro_rules! on_level {
+    ($level:expr, |$m:ident| $call:expr) => {
+        match $level {
+            Level::Avx512 => {
+                use x86_avx512 as $m;
+                $call
+            }
+            _ => {
+                use x86_avx2 as $m;
+                $call
+            }
+        }
+    };
+}
+pub(crate) use on_level;
+
 impl std::fmt::Display for Level {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(match self {
@@ -185,12 +202,7 @@ impl<'r, 'a, V: Vector> Finder<'r, 'a, V> {
             // SAFETY: the level's features were detected at run time (`Level::supported`);
             // `s..e` index `x`, `at` and `roles` (checked: equal lengths, in `new`).
             assert!(e <= x.len());
-            unsafe {
-                match self.level {
-                    Level::Avx512 => x86_avx512::find4(self, xi[0], x, s, e, out),
-                    _ => x86_avx2::find4(self, xi[0], x, s, e, out),
-                }
-            };
+            unsafe { on_level!(self.level, |m| m::find4(self, xi[0], x, s, e, out)) };
             return;
         }
         for j in s..e {
@@ -218,12 +230,7 @@ impl<'r, 'a, V: Vector> Finder<'r, 'a, V> {
 #[inline(always)]
 unsafe fn flush4<V: Vector>(f: &mut Finder<V>, out: &mut Out) {
     // SAFETY: passed on from the caller.
-    unsafe {
-        match f.level {
-            Level::Avx512 => x86_avx512::flush4(f, out),
-            _ => x86_avx2::flush4(f, out),
-        }
-    }
+    unsafe { on_level!(f.level, |m| m::flush4(f, out)) }
 }
 
 /// The vector stages, compiled for the target features `$features` (see `Level`).

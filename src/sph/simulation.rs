@@ -579,8 +579,9 @@ fn pair_terms<V: Vector>(
 
 /// What the pass after a sweep gathers over the particles (`Simulation::evaluate`): the first
 /// particle with a bad `Omega` and with a non-finite rate (`usize::MAX` if none), the pair
-/// count, the largest `vsig / h`, the smallest `sqrt(h / |a|)` of the fluid and the force on
-/// the walls. Maxima, minima and integer sums are the same in any order; the wall force is
+/// count, the largest `vsig / h`, the smallest `h / |a|` of the fluid (under a CFL policy
+/// alone; its square root, taken once, is the smallest `sqrt(h / |a|)` to the bit, the root
+/// being monotone) and the force on the walls. Maxima, minima and integer sums are the same in any order; the wall force is
 /// summed along `bands::reduce`'s fixed halving.
 struct Post<V> {
     bad_omega: usize,
@@ -1260,6 +1261,7 @@ impl<V: Vector> Simulation<V> {
         a.resize(np, V::default());
         ndot.resize(np, 0.0);
         edot.resize(np, 0.0);
+        let cfl = matches!(self.dt_policy, DtPolicy::Cfl(_));
         let post = {
             let this = &*self;
             let task = |s: usize, (a, (ndot, edot)): (&mut [V], (&mut [f64], &mut [f64]))| {
@@ -1285,9 +1287,11 @@ impl<V: Vector> Simulation<V> {
                     } else {
                         a[k] = ai;
                         // `dt <= C sqrt(h / |a|)` over the fluid.
-                        let an = ai.norm2().sqrt();
-                        if an > 0.0 {
-                            r.force_min = r.force_min.min((h / an).sqrt());
+                        if cfl {
+                            let an = ai.norm2().sqrt();
+                            if an > 0.0 {
+                                r.force_min = r.force_min.min(h / an);
+                            }
                         }
                     }
                 }
@@ -1310,7 +1314,7 @@ impl<V: Vector> Simulation<V> {
         self.rate_max = post.rate_max;
         self.dt_next = match self.dt_policy {
             DtPolicy::Fixed(dt) => dt,
-            DtPolicy::Cfl(c) => (c / post.rate_max).min(c * post.force_min),
+            DtPolicy::Cfl(c) => (c / post.rate_max).min(c * post.force_min.sqrt()),
         };
         Ok(())
     }

@@ -31,9 +31,10 @@ pub struct Packed<V> {
     pub phase: u8,
 }
 
-/// Sums of one particle's pair terms, filled from both sides of each pair.
+/// Sums of one particle's pair terms, filled from both sides of each pair: one cache line in
+/// 2D (`align(64)`), which the AVX2 loop reads and writes as two vectors.
 #[derive(Debug, Clone, Copy, Default)]
-#[repr(C)]
+#[repr(C, align(64))]
 pub struct Acc<V> {
     /// Pressure force (divided by `m_i` at the end).
     pub force: V,
@@ -41,11 +42,10 @@ pub struct Acc<V> {
     pub visc: V,
     pub div: f64,
     pub flux: f64,
+    /// Viscous heating and conduction: each pair's two terms added, then summed.
     pub heat: f64,
-    pub cond: f64,
     /// Largest `c_i + c_j - 3 min(w_ij, 0)` over the particle's pairs.
     pub vsig_max: f64,
-    pub pairs: u32,
 }
 
 impl<V: Vector> Acc<V> {
@@ -56,9 +56,7 @@ impl<V: Vector> Acc<V> {
         self.div += o.div;
         self.flux += o.flux;
         self.heat += o.heat;
-        self.cond += o.cond;
         self.vsig_max = self.vsig_max.max(o.vsig_max);
-        self.pairs += o.pairs;
     }
 }
 
@@ -142,27 +140,29 @@ impl PairKernel {
             }
             if self.visc_on || self.cond_on {
                 let rhobar = 0.5 * (pi.rho + pj.rho);
+                let (mut heat_i, mut heat_j) = (0.0, 0.0);
                 if self.visc_on {
                     let vs = signal::vsig(params.alpha_v, params.beta_v, cbar, w);
-                    let (k_i, q_i) = viscosity::pair_terms(pj.m, vs, w, rhobar, fbar);
-                    let (k_j, q_j) = viscosity::pair_terms(pi.m, vs, w, rhobar, fbar);
+                    let factor = viscosity::pair_factor(vs, w, rhobar, fbar);
+                    let (k_i, q_i) = viscosity::pair_terms(pj.m, factor, w);
+                    let (k_j, q_j) = viscosity::pair_terms(pi.m, factor, w);
                     sum.visc += xhat * k_i;
                     o.visc -= xhat * k_j;
-                    sum.heat += q_i;
-                    o.heat += q_j;
+                    (heat_i, heat_j) = (q_i, q_j);
                 }
                 if self.cond_on {
                     let vs = signal::vsig(params.alpha_e, params.beta_e, cbar, w);
-                    sum.cond += conductivity::pair_term(pj.m, vs, pi.e, pj.e, rhobar, fbar);
-                    o.cond += conductivity::pair_term(pi.m, vs, pj.e, pi.e, rhobar, fbar);
+                    let factor = conductivity::pair_factor(vs, pi.e, pj.e, rhobar, fbar);
+                    heat_i += pj.m * factor;
+                    heat_j += -(pi.m * factor);
                 }
+                sum.heat += heat_i;
+                o.heat += heat_j;
             }
         }
         let vs = signal::timestep_signal(pi.c, pj.c, w);
         sum.vsig_max = sum.vsig_max.max(vs);
         o.vsig_max = o.vsig_max.max(vs);
-        sum.pairs += 1;
-        o.pairs += 1;
     }
 
     /// The listed pairs of particle `i`: the partners' shares into `acc[j - base]`, `i`'s
@@ -248,9 +248,7 @@ fn from_2d<V: Vector>(a: Acc<DVec2>) -> Acc<V> {
         div: a.div,
         flux: a.flux,
         heat: a.heat,
-        cond: a.cond,
         vsig_max: a.vsig_max,
-        pairs: a.pairs,
     }
 }
 
@@ -279,15 +277,6 @@ macro_rules! x86_kernels {
                     _mm256_permute2f128_pd::<0x31>(t1, t3),
                 ]
             }
-        }
-
-        /// Four lanes stored for the per-lane scatter.
-        #[inline(always)]
-        fn lanes(v: __m256d) -> [f64; 4] {
-            let mut a = [0.0; 4];
-            // SAFETY: `a` holds four f64.
-            unsafe { _mm256_storeu_pd(a.as_mut_ptr(), v) };
-            a
         }
 
         /// `PairKernel::one` for the pairs `0..` of `js`, four at a time while four remain;
@@ -340,7 +329,7 @@ macro_rules! x86_kernels {
                     set(pi.m),
                     set(pi.e),
                 );
-                // i's running sums of [force.x force.y visc.x visc.y] and [div flux heat cond].
+                // i's running sums of [force.x force.y visc.x visc.y] and [div flux heat vsig_max].
                 let sp = sum as *mut Acc<DVec2> as *mut f64;
                 let mut sum_a = _mm256_loadu_pd(sp);
                 let mut sum_b = _mm256_loadu_pd(sp.add(4));
@@ -436,18 +425,11 @@ macro_rules! x86_kernels {
                             let rhobar = _mm256_mul_pd(half, _mm256_add_pd(rhoi, g(orho)));
                             if kern.visc_on {
                                 let vs = vsig(pr.alpha_v, pr.beta_v);
-                                let kk = |m: __m256d| {
-                                    _mm256_and_pd(
-                                        negm,
-                                        _mm256_mul_pd(
-                                            _mm256_div_pd(
-                                                _mm256_mul_pd(_mm256_mul_pd(m, vs), w),
-                                                rhobar,
-                                            ),
-                                            fbar,
-                                        ),
-                                    )
-                                };
+                                let factor = _mm256_mul_pd(
+                                    _mm256_div_pd(_mm256_mul_pd(vs, w), rhobar),
+                                    fbar,
+                                );
+                                let kk = |m: __m256d| _mm256_and_pd(negm, _mm256_mul_pd(m, factor));
                                 let (k_i, k_j) = (kk(mj), kk(mi));
                                 let q = |k: __m256d| _mm256_mul_pd(_mm256_mul_pd(set(-0.5), k), w);
                                 visc = [
@@ -461,48 +443,42 @@ macro_rules! x86_kernels {
                             }
                             if kern.cond_on {
                                 let vs = vsig(pr.alpha_e, pr.beta_e);
-                                let ej = g(oe);
-                                let cc = |m: __m256d, de: __m256d| {
-                                    _mm256_and_pd(
-                                        negm,
-                                        _mm256_mul_pd(
-                                            _mm256_div_pd(
-                                                _mm256_mul_pd(_mm256_mul_pd(m, vs), de),
-                                                rhobar,
-                                            ),
-                                            fbar,
-                                        ),
-                                    )
-                                };
-                                cond =
-                                    [cc(mj, _mm256_sub_pd(ei, ej)), cc(mi, _mm256_sub_pd(ej, ei))];
+                                let factor = _mm256_mul_pd(
+                                    _mm256_div_pd(
+                                        _mm256_mul_pd(vs, _mm256_sub_pd(ei, g(oe))),
+                                        rhobar,
+                                    ),
+                                    fbar,
+                                );
+                                let cc = |m: __m256d| _mm256_and_pd(negm, _mm256_mul_pd(m, factor));
+                                cond = [cc(mj), _mm256_xor_pd(set(-0.0), cc(mi))];
                             }
                         }
                     }
                     // Per pair (row l of the transposes), the fields in `Acc` order: i's share
                     // added to the running sums, j's (its subtractions as additions of negated
-                    // values, the same in IEEE arithmetic) to the partner's.
+                    // values, the same in IEEE arithmetic) to the partner's; the last field,
+                    // the signal speed, is a maximum (`max_pd(new, old)` keeps `old` if `new`
+                    // is not a number, as `f64::max` does).
                     let neg = |v: __m256d| _mm256_xor_pd(set(-0.0), v);
+                    let heat = |q: __m256d, c: __m256d| {
+                        if kern.cond_on { _mm256_add_pd(q, c) } else { q }
+                    };
                     let i_a = transpose(fx, fy, visc[0], visc[1]);
-                    let i_b = transpose(div_i, flux, visc[4], cond[0]);
+                    let i_b = transpose(div_i, flux, heat(visc[4], cond[0]), ts);
                     let j_a = transpose(neg(fx), neg(fy), neg(visc[2]), neg(visc[3]));
-                    let j_b = transpose(div_j, neg(flux), visc[5], cond[1]);
-                    let ts = lanes(ts);
+                    let j_b = transpose(div_j, neg(flux), heat(visc[5], cond[1]), ts);
+                    let fold = |old: __m256d, new: __m256d| {
+                        _mm256_blend_pd::<0b1000>(_mm256_add_pd(old, new), _mm256_max_pd(new, old))
+                    };
                     for l in 0..4 {
                         sum_a = _mm256_add_pd(sum_a, i_a[l]);
-                        sum_b = _mm256_add_pd(sum_b, i_b[l]);
+                        sum_b = fold(sum_b, i_b[l]);
                         let o = &mut acc[js[k + l] as usize - base];
                         let q = o as *mut Acc<DVec2> as *mut f64;
                         _mm256_storeu_pd(q, _mm256_add_pd(_mm256_loadu_pd(q), j_a[l]));
-                        _mm256_storeu_pd(
-                            q.add(4),
-                            _mm256_add_pd(_mm256_loadu_pd(q.add(4)), j_b[l]),
-                        );
-                        sum.vsig_max = sum.vsig_max.max(ts[l]);
-                        o.vsig_max = o.vsig_max.max(ts[l]);
-                        o.pairs += 1;
+                        _mm256_storeu_pd(q.add(4), fold(_mm256_loadu_pd(q.add(4)), j_b[l]));
                     }
-                    sum.pairs += 4;
                     k += 4;
                 }
                 _mm256_storeu_pd(sp, sum_a);

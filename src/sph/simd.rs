@@ -167,13 +167,29 @@ pub struct Finder<'r, 'a, V> {
     /// `Scalar` where the vector stages do not apply.
     level: Level,
     len: usize,
+    hits: &'r mut Hits,
+}
+
+/// Stage one's buffer of hits, kept by the caller across particles: every entry is written
+/// before it is read, so it is set up once per chunk of particles, not once per particle (it
+/// is 816 bytes).
+pub struct Hits {
     j: [u32; HITS + 4],
     r2: [f64; HITS + 4],
 }
 
+impl Default for Hits {
+    fn default() -> Self {
+        Hits {
+            j: [0; HITS + 4],
+            r2: [0.0; HITS + 4],
+        }
+    }
+}
+
 impl<'r, 'a, V: Vector> Finder<'r, 'a, V> {
     #[inline(always)]
-    pub fn new(run: &'r Run<'a, V>, level: Level) -> Self {
+    pub fn new(run: &'r Run<'a, V>, level: Level, hits: &'r mut Hits) -> Self {
         let vector = cfg!(target_arch = "x86_64")
             && level > Level::Scalar
             && run.role_i <= role::NEAR
@@ -184,8 +200,7 @@ impl<'r, 'a, V: Vector> Finder<'r, 'a, V> {
             run,
             level: if vector { level } else { Level::Scalar },
             len: 0,
-            j: [0; HITS + 4],
-            r2: [0.0; HITS + 4],
+            hits,
         }
     }
 
@@ -354,12 +369,12 @@ macro_rules! x86_kernels {
                         _mm_set1_epi32(j as i32),
                         _mm_loadu_si128(idx.as_ptr() as *const __m128i),
                     );
-                    _mm_storeu_si128(f.j.as_mut_ptr().add(f.len) as *mut __m128i, js);
+                    _mm_storeu_si128(f.hits.j.as_mut_ptr().add(f.len) as *mut __m128i, js);
                     let packed = _mm256_permutevar8x32_ps(
                         _mm256_castpd_ps(r2),
                         _mm256_loadu_si256(perm.as_ptr() as *const __m256i),
                     );
-                    _mm256_storeu_pd(f.r2.as_mut_ptr().add(f.len), _mm256_castps_pd(packed));
+                    _mm256_storeu_pd(f.hits.r2.as_mut_ptr().add(f.len), _mm256_castps_pd(packed));
                     f.len += m.count_ones() as usize;
                     j += 4;
                 }
@@ -369,8 +384,8 @@ macro_rules! x86_kernels {
                         if f.len > HITS {
                             flush4(f, out);
                         }
-                        f.j[f.len] = j as u32;
-                        f.r2[f.len] = r2;
+                        f.hits.j[f.len] = j as u32;
+                        f.hits.r2[f.len] = r2;
                         f.len += 1;
                     }
                     j += 1;
@@ -386,8 +401,8 @@ macro_rules! x86_kernels {
             // Pad the last group with copies of a real hit outside every cutoff.
             let pad = len.next_multiple_of(4);
             for k in len..pad {
-                f.j[k] = f.j[0];
-                f.r2[k] = f64::INFINITY;
+                f.hits.j[k] = f.hits.j[0];
+                f.hits.r2[k] = f64::INFINITY;
             }
             let run = f.run;
             let fluid_only = run.role_i != role::FLUID;
@@ -410,8 +425,8 @@ macro_rules! x86_kernels {
                 let at = run.at.as_ptr() as *const f64;
                 let mut k = 0;
                 while k < len {
-                    let js = _mm_loadu_si128(f.j.as_ptr().add(k) as *const __m128i);
-                    let r2 = _mm256_loadu_pd(f.r2.as_ptr().add(k));
+                    let js = _mm_loadu_si128(f.hits.j.as_ptr().add(k) as *const __m128i);
+                    let r2 = _mm256_loadu_pd(f.hits.r2.as_ptr().add(k));
                     let i4 = _mm_slli_epi32::<2>(js);
                     let inv_j = _mm256_i32gather_pd::<8>(at.add(1), i4);
                     let sig_j = _mm256_i32gather_pd::<8>(at.add(2), i4);
@@ -459,13 +474,13 @@ macro_rules! x86_kernels {
                         for (lane, nj) in nj.into_iter().enumerate() {
                             out.sum[0] += l[0][lane];
                             out.sum[1] += l[1][lane];
-                            let jj = f.j[k + lane] as usize;
+                            let jj = f.hits.j[k + lane] as usize;
                             let o = out.nacc[jj - out.base].as_mut_ptr();
                             _mm_storeu_pd(o, _mm_add_pd(_mm_loadu_pd(o), nj));
                         }
                         _mm_storeu_si128(
                             out.js.as_mut_ptr().add(c) as *mut __m128i,
-                            _mm_loadu_si128(f.j.as_ptr().add(k) as *const __m128i),
+                            _mm_loadu_si128(f.hits.j.as_ptr().add(k) as *const __m128i),
                         );
                         _mm256_storeu_pd(out.wis.as_mut_ptr().add(c), wi);
                         _mm256_storeu_pd(out.wjs.as_mut_ptr().add(c), wj);
@@ -477,7 +492,7 @@ macro_rules! x86_kernels {
                     _mm256_storeu_pd(l[3].as_mut_ptr(), dwj);
                     _mm256_storeu_pd(l[4].as_mut_ptr(), r2);
                     for lane in 0..(len - k).min(4) {
-                        let jj = f.j[k + lane] as usize;
+                        let jj = f.hits.j[k + lane] as usize;
                         let listed =
                             l[4][lane] > 0.0 && (!fluid_only || run.roles[jj] == role::FLUID);
                         out.pair(jj, [l[0][lane], l[1][lane], l[2][lane], l[3][lane]], listed);

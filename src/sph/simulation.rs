@@ -322,6 +322,7 @@ impl<'a, V: Vector> ChunkCtx<'a, V> {
             defer_first: even && c > 0,
             defer_last: even && has_next,
             even,
+            hits: simd::Hits::default(),
         }
     }
 }
@@ -349,6 +350,8 @@ struct Chunk<'w, V> {
     defer_first: bool,
     defer_last: bool,
     even: bool,
+    /// The walks' hit buffer, shared by the chunk's particles.
+    hits: simd::Hits,
 }
 
 impl<V: Vector> Chunk<'_, V> {
@@ -417,7 +420,7 @@ impl<V: Vector> Chunk<'_, V> {
         );
         self.start_pairs(i);
         let (nacc, (_, (_, (_, (counts, _))))) = &mut self.w;
-        let kept = walk(self.ctx, self.base, (nacc, counts), i, out).min(cap);
+        let kept = walk(self.ctx, self.base, (nacc, counts), i, out, &mut self.hits).min(cap);
         let last = if kept == 0 {
             i
         } else {
@@ -479,7 +482,7 @@ impl<V: Vector> Chunk<'_, V> {
             &mut wis.data[slab.clone()],
             &mut wjs.data[slab],
         );
-        walk(self.ctx, self.base, (nacc, counts), i, out);
+        walk(self.ctx, self.base, (nacc, counts), i, out, &mut self.hits);
     }
 
     /// Zeroes the neighbour sums of the window (a phase-0 chunk and the next): the first
@@ -554,8 +557,9 @@ fn walk<V: Vector>(
     (nacc, counts): (&mut [[f64; 2]], &mut [u32]),
     i: usize,
     out: (&mut [u32], &mut [f64], &mut [f64]),
+    hits: &mut simd::Hits,
 ) -> usize {
-    let count = ctx.walk.particle(i, (nacc, base), out);
+    let count = ctx.walk.particle(i, (nacc, base), out, hits);
     counts[i - base] = count as u32;
     count
 }
@@ -650,6 +654,7 @@ impl<'a, V: Vector> Walk<'a, V> {
         i: usize,
         (nacc, base): (&mut [[f64; 2]], usize),
         (js, wis, wjs): (&mut [u32], &mut [f64], &mut [f64]),
+        hits: &mut simd::Hits,
     ) -> usize {
         let (kernel, x, at, roles) = (self.kernel, self.x, self.at, self.roles);
         if roles[i] > role::HALO {
@@ -676,7 +681,7 @@ impl<'a, V: Vector> Walk<'a, V> {
             wjs,
             count: 0,
         };
-        let mut finder = simd::Finder::new(&run, self.simd);
+        let mut finder = simd::Finder::new(&run, self.simd, hits);
         self.grid
             .for_each_later_run(i, |s, e| finder.run(s, e, &mut out));
         finder.finish(&mut out);
@@ -1278,7 +1283,8 @@ impl<V: Vector> Simulation<V> {
                     }
                     (ndot[k], edot[k]) = (ni, ei);
                     let (acc, h) = (&this.acc[i], this.h[i]);
-                    r.pairs += acc.pairs as u64;
+                    // Each listed pair is two ordered pairs.
+                    r.pairs += 2 * this.lists.count[i] as u64;
                     r.rate_max = r.rate_max.max(acc.vsig_max / h);
                     if this.boundary[i] {
                         // Held at rest: the force it felt goes to the walls' budget.
@@ -1325,7 +1331,7 @@ impl<V: Vector> Simulation<V> {
         let params = &self.params;
         let flux_rho = params.mass_flux_field == MassFluxField::Rho;
         let d_i = if flux_rho { s.flux / p.m } else { s.flux };
-        let mut edot = pressure::energy_rate(p.p_term, p.m, s.div) + s.heat + s.cond;
+        let mut edot = pressure::energy_rate(p.p_term, p.m, s.div) + s.heat;
         if params.mass_flux_in_energy && params.mass_flux_on() {
             edot += mass_flux::energy_rate(p.p, p.m, p.n, d_i);
         }

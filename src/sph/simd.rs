@@ -20,6 +20,8 @@ pub struct Run<'a, V> {
     pub role_i: u8,
     pub x: &'a [V],
     pub at: &'a [AtH],
+    /// `at[j].r2_cut`, contiguous.
+    pub cut: &'a [f64],
     pub roles: &'a [u8],
 }
 
@@ -195,6 +197,7 @@ impl<'r, 'a, V: Vector> Finder<'r, 'a, V> {
             && run.role_i <= role::NEAR
             && V::as_dvec2(run.x).is_some()
             && run.at.len() == run.x.len()
+            && run.cut.len() == run.x.len()
             && run.roles.len() == run.x.len();
         Finder {
             run,
@@ -215,7 +218,7 @@ impl<'r, 'a, V: Vector> Finder<'r, 'a, V> {
             )
         {
             // SAFETY: the level's features were detected at run time (`Level::supported`);
-            // `s..e` index `x`, `at` and `roles` (checked: equal lengths, in `new`).
+            // `s..e` index `x`, `at`, `cut` and `roles` (checked: equal lengths, in `new`).
             assert!(e <= x.len());
             unsafe { on_level!(self.level, |m| m::find4(self, xi[0], x, s, e, out)) };
             return;
@@ -336,14 +339,13 @@ macro_rules! x86_kernels {
             e: usize,
             out: &mut Out,
         ) {
-            // SAFETY: the caller checked `e <= x.len() == at.len()`: the loads below read entries
+            // SAFETY: the caller checked `e <= x.len() == cut.len()`: the loads below read entries
             // `j..j + 4` with `j + 4 <= e`; the buffer stores write `len..len + 4` with
             // `len <= HITS` (flushed before).
             unsafe {
                 let (xi_, yi) = (_mm256_set1_pd(xi.x), _mm256_set1_pd(xi.y));
                 let cut_i = _mm256_set1_pd(f.run.ati.r2_cut);
-                let at = f.run.at.as_ptr() as *const f64;
-                let lanes4 = _mm256_setr_epi64x(0, 4, 8, 12);
+                let cut = f.run.cut.as_ptr();
                 let mut j = s;
                 while j + 4 <= e {
                     let p = x.as_ptr().add(j) as *const f64;
@@ -354,8 +356,7 @@ macro_rules! x86_kernels {
                     let dx = _mm256_sub_pd(xi_, xs);
                     let dy = _mm256_sub_pd(yi, ys);
                     let r2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
-                    // r2_cut is the fourth field of each `AtH`.
-                    let cut_j = _mm256_i64gather_pd::<8>(at.add(4 * j + 3), lanes4);
+                    let cut_j = _mm256_loadu_pd(cut.add(j));
                     let hit = _mm256_or_pd(
                         _mm256_cmp_pd::<_CMP_LT_OQ>(r2, cut_i),
                         _mm256_cmp_pd::<_CMP_LT_OQ>(r2, cut_j),
@@ -380,7 +381,7 @@ macro_rules! x86_kernels {
                 }
                 while j < e {
                     let r2 = (f.run.xi - f.run.x[j]).norm2();
-                    if r2 < f.run.ati.r2_cut || r2 < f.run.at[j].r2_cut {
+                    if r2 < f.run.ati.r2_cut || r2 < f.run.cut[j] {
                         if f.len > HITS {
                             flush4(f, out);
                         }

@@ -124,6 +124,8 @@ pub struct Simulation<V: Vector> {
     acc: Vec<Acc<V>>,
     h: Vec<f64>,
     at: Vec<AtH>,
+    /// `at[i].r2_cut` alone, for the neighbour pass's vector loop to load four at a time.
+    cut: Vec<f64>,
     /// Neighbour-pass sums `(sum W, sum h dW/dh)`.
     nacc: Vec<[f64; 2]>,
     /// `role::*` of each particle in this evaluation.
@@ -626,6 +628,7 @@ struct Walk<'a, V> {
     grid: &'a CellGrid,
     x: &'a [V],
     at: &'a [AtH],
+    cut: &'a [f64],
     roles: &'a [u8],
     simd: simd::Level,
 }
@@ -656,7 +659,7 @@ impl<'a, V: Vector> Walk<'a, V> {
         (js, wis, wjs): (&mut [u32], &mut [f64], &mut [f64]),
         hits: &mut simd::Hits,
     ) -> usize {
-        let (kernel, x, at, roles) = (self.kernel, self.x, self.at, self.roles);
+        let (kernel, x, at, cut, roles) = (self.kernel, self.x, self.at, self.cut, self.roles);
         if roles[i] > role::HALO {
             return 0;
         }
@@ -667,6 +670,7 @@ impl<'a, V: Vector> Walk<'a, V> {
             role_i: roles[i],
             x,
             at,
+            cut,
             roles,
         };
         let mut out = simd::Out {
@@ -787,6 +791,7 @@ impl<V: Vector> Simulation<V> {
             acc: vec![Acc::default(); np],
             h: vec![0.0; np],
             at: Vec::with_capacity(np),
+            cut: Vec::with_capacity(np),
             nacc: Vec::with_capacity(np),
             role: vec![role::NEAR; np],
             near: Vec::with_capacity(np),
@@ -1055,6 +1060,7 @@ impl<V: Vector> Simulation<V> {
                 grid: &self.grid,
                 x: &self.x,
                 at: &self.at,
+                cut: &self.cut,
                 roles: &self.role,
                 simd: self.simd,
             }
@@ -1198,11 +1204,16 @@ impl<V: Vector> Simulation<V> {
             role::HALO => 1,
             _ => 0,
         };
-        type Out<'a, V> = (&'a mut [Packed<V>], (&'a mut [AtH], &'a mut [u8]));
-        let task = |s: usize, (packed, (at, costs)): Out<'_, V>| {
+        type Out<'a, V> = (
+            &'a mut [Packed<V>],
+            (&'a mut [AtH], (&'a mut [f64], &'a mut [u8])),
+        );
+        let task = |s: usize, (packed, (at, (cut, costs))): Out<'_, V>| {
             let mut first = usize::MAX;
-            for (k, ((p, at), w)) in packed.iter_mut().zip(at).zip(costs).enumerate() {
+            let all = packed.iter_mut().zip(at).zip(cut).zip(costs);
+            for (k, (((p, at), cut), w)) in all.enumerate() {
                 (*p, *at) = one(s + k);
+                *cut = at.r2_cut;
                 *w = cost(s + k, p);
                 if first == usize::MAX && bad(p) {
                     first = s + k;
@@ -1213,8 +1224,12 @@ impl<V: Vector> Simulation<V> {
         let (np, par) = (x.len(), self.par());
         self.packed.resize(np, Packed::default());
         self.at.resize(np, AtH::default());
+        self.cut.resize(np, 0.0);
         self.cost.resize(np, 0);
-        let window = (&mut self.packed[..], (&mut self.at[..], &mut self.cost[..]));
+        let window = (
+            &mut self.packed[..],
+            (&mut self.at[..], (&mut self.cut[..], &mut self.cost[..])),
+        );
         let first = bands::reduce(window, 0, np, PARALLEL_CHUNK, par, &task, &usize::min);
         let bad = (first < np).then_some(first);
         if let Some(i) = bad {

@@ -347,7 +347,24 @@ macro_rules! x86_kernels {
                 };
                 // -2 / h_i^2, as the scalar code's `-2.0 * inv_h2` before its product with W.
                 let g_i_of = _mm256_mul_pd(neg2, inv_i);
+                // The records of the pairs two groups ahead are fetched while this one runs
+                // (gathers from records a few rows of particles apart wait on the caches):
+                // a `k + AHEAD < groups` group's entries are below `groups`, all checked above.
+                const AHEAD: usize = 8;
+                let acc_at = acc.as_ptr();
+                let fetch = |k: usize| {
+                    for l in 0..4 {
+                        let j = *js.get_unchecked(k + l) as usize - base;
+                        let p = packed.as_ptr().add(j) as *const i8;
+                        _mm_prefetch::<_MM_HINT_T0>(p);
+                        _mm_prefetch::<_MM_HINT_T0>(p.add(95));
+                        _mm_prefetch::<_MM_HINT_T0>(acc_at.add(j) as *const i8);
+                    }
+                };
                 while k < groups {
+                    if k + AHEAD < groups {
+                        fetch(k + AHEAD);
+                    }
                     let idx = index(k);
                     let g = |o: usize| _mm256_i64gather_pd::<8>(fields.add(o), idx);
                     let dx = _mm256_sub_pd(xi, g(ox));

@@ -369,6 +369,7 @@ impl<V: Vector> Chunk<'_, V> {
         self.zero_sums();
         ring.reset();
         for k in s..e {
+            self.prefetch(k + 4);
             if !self.ctx.pairs || k < p_next || k >= p_end {
                 self.sums(k);
             } else {
@@ -407,6 +408,28 @@ impl<V: Vector> Chunk<'_, V> {
                 self.pairs(i);
             }
         }
+    }
+
+    /// Fetches into the cache the records of particle `i` that `start_pairs` and `complete`
+    /// write first in this sweep (written by `pack` a pass before, so out of cache by now).
+    #[inline(always)]
+    fn prefetch(&self, i: usize) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            let (_, (_, (_, (_, (_, (_, (_, (packed, acc)))))))) = &self.w;
+            let li = i - self.base;
+            if li < packed.len() && li < acc.len() {
+                use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+                // SAFETY: prefetches of addresses inside the two slices, nothing read.
+                unsafe {
+                    let p = packed.as_ptr().add(li) as *const i8;
+                    _mm_prefetch::<_MM_HINT_T0>(p);
+                    _mm_prefetch::<_MM_HINT_T0>(p.add(95));
+                    _mm_prefetch::<_MM_HINT_T0>(acc.as_ptr().add(li) as *const i8);
+                }
+            }
+        }
+        let _ = i;
     }
 
     /// The neighbour sums of `i`, its list into `ring`.

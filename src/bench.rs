@@ -112,16 +112,24 @@ const THREADS_REPEATS: usize = 3;
 /// Size scaling: (target particles, per_unit_length with (6 r)^2 near the target).
 const SIZES: [(f64, i64); 5] = [(1e4, 17), (3e4, 29), (1e5, 53), (3e5, 91), (1e6, 167)];
 const SIZES_QUICK: [(f64, i64); 2] = [(1e4, 17), (1e5, 53)];
-/// Timed steps of each size-scaling run (after one untimed warm-up step): about 1e7
-/// particle-steps a run (a few seconds on 2 cores), so small sizes are not timed on a few
-/// milliseconds; between 10 and 200 steps.
-fn size_steps(target: f64) -> u64 {
-    ((1e7 / target) as u64).clamp(10, 200)
+/// Timed steps of every size-scaling run, after one untimed warm-up step from t = 0: the
+/// same steps at every size, so each lattice is timed at the same point of its flow (the
+/// shock's band the same number of particles wide). More steps at the small sizes would time
+/// them later in the flow, where more of their pairs approach and take the dissipation.
+const SIZE_STEPS: u64 = 20;
+/// Particle-steps a size measurement times at least: below it, runs of the same steps from
+/// fresh lattices are summed into one measurement (20 at 1e4 particles), so the small sizes
+/// are not timed on a few tens of milliseconds.
+const SIZE_MIN_PARTICLE_STEPS: f64 = 4e6;
+
+/// Runs of `steps` steps summed into one measurement of a `target`-particle lattice.
+fn size_runs(target: f64, steps: u64) -> usize {
+    (SIZE_MIN_PARTICLE_STEPS / (target * steps as f64))
+        .ceil()
+        .max(1.0) as usize
 }
 /// Each size is timed this many times; the best counts (the machine is shared).
 const SIZE_REPEATS: usize = 3;
-/// The size runs go past the chamber's `t_end` at small sizes: a later end keeps them going.
-const SIZE_T_END: &str = "time.t_end=5.0";
 
 /// One headless run of the speed-against-error table.
 #[derive(Debug, Clone, PartialEq)]
@@ -174,6 +182,9 @@ pub struct SizeRow {
     pub target: f64,
     pub per_unit_length: i64,
     pub particles: usize,
+    /// Runs of the same steps, from fresh lattices, summed into this measurement.
+    pub runs: usize,
+    /// Timed steps over all the runs.
     pub steps: u64,
     /// Laying the particles out and the first rate evaluation.
     pub setup_s: f64,
@@ -312,11 +323,12 @@ fn thread_row(r: &ThreadRow) -> Vec<Cell> {
 
 fn sizes_table() -> Table {
     Table::new(
-        "Size scaling (2D chamber lattices, about 1e7 particle-steps after one warm-up step, best of 3)",
+        "Size scaling (2D chamber lattices, the same 20 steps after one warm-up step at every size, runs summed to 4e6 particle-steps or more, best of 3)",
         &[
             ("target", 7),
             ("per_unit_length", 0),
             ("particles", 9),
+            ("runs", 0),
             ("steps", 0),
             ("setup_s", 8),
             ("wall_s", 8),
@@ -334,6 +346,7 @@ fn size_row(r: &SizeRow) -> Vec<Cell> {
         Cell::Sci(r.target, 0),
         Cell::Int(r.per_unit_length as u64),
         Cell::Int(r.particles as u64),
+        Cell::Int(r.runs as u64),
         Cell::Int(r.steps),
         Cell::Fix(r.setup_s, 3),
         Cell::Fix(r.wall_s, 3),
@@ -511,8 +524,8 @@ fn plan(args: &BenchArgs) -> anyhow::Result<Plan> {
             sizes.push((
                 target,
                 r,
-                load(&args.cases, CHAMBER, &[resolution(r), SIZE_T_END.into()])?,
-                size_steps(target),
+                load(&args.cases, CHAMBER, &[resolution(r)])?,
+                SIZE_STEPS,
             ));
         }
     }
@@ -1028,27 +1041,38 @@ fn size_scaling(
     let mut rows = Vec::new();
     for (target, r, case, steps) in sizes {
         bar.set_message(format!("size {target:.0e} ({r} per unit length)"));
-        let mut best: Option<Stepped> = None;
+        let runs = size_runs(*target, *steps);
+        let mut best: Option<SizeRow> = None;
         for _ in 0..SIZE_REPEATS {
-            let run = timed_steps(case, 1, *steps)
-                .with_context(|| format!("size-scaling run at {r} per unit length"))?;
-            if best.as_ref().is_none_or(|b| run.wall_s < b.wall_s) {
-                best = Some(run);
+            let mut sum: Option<SizeRow> = None;
+            for _ in 0..runs {
+                let run = timed_steps(case, 1, *steps)
+                    .with_context(|| format!("size-scaling run at {r} per unit length"))?;
+                let row = sum.get_or_insert(SizeRow {
+                    target: *target,
+                    per_unit_length: *r,
+                    particles: run.particles,
+                    runs: 0,
+                    steps: 0,
+                    setup_s: 0.0,
+                    wall_s: 0.0,
+                    cpu_s: Some(0.0),
+                    threads: run.threads,
+                    pairs: 0,
+                });
+                row.runs += 1;
+                row.steps += run.steps;
+                row.setup_s += run.setup_s;
+                row.wall_s += run.wall_s;
+                row.cpu_s = row.cpu_s.zip(run.cpu_s).map(|(a, b)| a + b);
+                row.pairs += run.pairs;
+            }
+            let sum = sum.expect("at least one run");
+            if best.as_ref().is_none_or(|b| sum.wall_s < b.wall_s) {
+                best = Some(sum);
             }
         }
-        let run = best.expect("at least one repetition");
-        let row = SizeRow {
-            target: *target,
-            per_unit_length: *r,
-            particles: run.particles,
-            steps: run.steps,
-            setup_s: run.setup_s,
-            wall_s: run.wall_s,
-            cpu_s: run.cpu_s,
-            threads: run.threads,
-            pairs: run.pairs,
-        };
-        drop(run);
+        let row = best.expect("at least one repetition");
         let cells = size_row(&row);
         say(bar, &table.text_row(&cells));
         table.push(cells);
@@ -1056,7 +1080,7 @@ fn size_scaling(
         bar.inc(1);
     }
     let mut notes = vec![
-        "Costs are wall time over the timed steps; pairs are ordered pairs inside the kernel cutoff in each step's rate pass.".to_string(),
+        "Costs are wall time over the timed steps (of all the runs summed into a measurement); pairs are ordered pairs inside the kernel cutoff in each step's rate pass.".to_string(),
     ];
     let starved_rows: Vec<String> = rows
         .iter()

@@ -115,6 +115,7 @@ fn csv_has_a_header_and_one_parseable_row_per_run() {
             target,
             per_unit_length: r,
             particles: (6 * r * 6 * r) as usize,
+            runs: 1,
             steps: 10,
             setup_s: 0.1,
             wall_s: 1e-6 * target,
@@ -472,4 +473,19 @@ fn log_axes_span_whole_decades() {
     assert_eq!(plot::log_label(&5.0), "5e0");
     assert_eq!(plot::log_label(&(3.0 * 0.01)), "");
     assert_eq!(plot::log_label(&0.07), "");
+}
+
+#[test]
+fn size_runs_reach_the_particle_steps_at_small_sizes_only() {
+    // 1e4 particles x 20 steps is 2e5 particle-steps a run: 20 runs reach 4e6.
+    assert_eq!(size_runs(1e4, 20), 20);
+    assert_eq!(size_runs(3e4, 20), 7);
+    assert_eq!(size_runs(1e5, 20), 2);
+    assert_eq!(size_runs(3e5, 20), 1);
+    assert_eq!(size_runs(1e6, 20), 1);
+    for &(target, _) in SIZES.iter() {
+        let k = size_runs(target, SIZE_STEPS);
+        assert!(k as f64 * target * SIZE_STEPS as f64 >= SIZE_MIN_PARTICLE_STEPS);
+        assert!(k == 1 || (k - 1) as f64 * target * (SIZE_STEPS as f64) < SIZE_MIN_PARTICLE_STEPS);
+    }
 }

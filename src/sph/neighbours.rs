@@ -378,19 +378,21 @@ fn dilate<T: Copy + Send + Sync>(
         tmp.clear();
         tmp.resize(v.len(), none);
         let src = &*v;
+        // Each output cell takes its inputs in increasing order from `none`; across rows, a
+        // whole source row at a time (contiguous, so the compiler's vector loop applies).
         let row = |y: usize, out: &mut [T]| {
-            for (x, o) in out.iter_mut().enumerate() {
-                let mut m = none;
-                if axis == 0 {
-                    for q in x.saturating_sub(r)..=(x + r).min(d0 - 1) {
-                        m = op(m, src[y * d0 + q]);
-                    }
-                } else {
-                    for q in y.saturating_sub(r)..=(y + r).min(d1 - 1) {
-                        m = op(m, src[q * d0 + x]);
+            if axis == 0 {
+                let s = &src[y * d0..(y + 1) * d0];
+                for (x, o) in out.iter_mut().enumerate() {
+                    let window = &s[x.saturating_sub(r)..=(x + r).min(d0 - 1)];
+                    *o = window.iter().fold(none, |m, &c| op(m, c));
+                }
+            } else {
+                for q in y.saturating_sub(r)..=(y + r).min(d1 - 1) {
+                    for (o, &c) in out.iter_mut().zip(&src[q * d0..(q + 1) * d0]) {
+                        *o = op(*o, c);
                     }
                 }
-                *o = m;
             }
         };
         if v.len() >= PAR_CELLS {

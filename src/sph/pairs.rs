@@ -334,9 +334,17 @@ macro_rules! x86_kernels {
                 let mut sum_a = _mm256_loadu_pd(sp);
                 let mut sum_b = _mm256_loadu_pd(sp.add(4));
                 let groups = js.len() / 4 * 4;
-                assert!(js[..groups].iter().all(|&j| j as usize >= base
-                    && j as usize - base < packed.len()
-                    && j as usize - base < acc.len()));
+                // Every listed partner inside the window: its least and largest (a reduction
+                // the compiler vectorises) bound them all.
+                let (mut lo, mut hi) = (u32::MAX, 0);
+                for &j in &js[..groups] {
+                    (lo, hi) = (lo.min(j), hi.max(j));
+                }
+                assert!(
+                    groups == 0
+                        || (lo as usize >= base
+                            && hi as usize - base < packed.len().min(acc.len()))
+                );
                 let index = |k: usize| {
                     let jv = _mm_loadu_si128(js.as_ptr().add(k) as *const __m128i);
                     let local = _mm256_sub_epi64(
@@ -491,8 +499,9 @@ macro_rules! x86_kernels {
                     for l in 0..4 {
                         sum_a = _mm256_add_pd(sum_a, i_a[l]);
                         sum_b = fold(sum_b, i_b[l]);
-                        let o = &mut acc[js[k + l] as usize - base];
-                        let q = o as *mut Acc<DVec2> as *mut f64;
+                        // In bounds: checked with the whole list above.
+                        let j = *js.get_unchecked(k + l) as usize - base;
+                        let q = acc.as_mut_ptr().add(j) as *mut f64;
                         _mm256_storeu_pd(q, _mm256_add_pd(_mm256_loadu_pd(q), j_a[l]));
                         _mm256_storeu_pd(q.add(4), fold(_mm256_loadu_pd(q.add(4)), j_b[l]));
                     }

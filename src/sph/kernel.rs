@@ -169,6 +169,19 @@ impl Gaussian {
         (w, w * (2.0 * q2 - self.dim as f64))
     }
 
+    /// `w_h_dwdh_at(k, 0)`, a particle's own term, to the bit without the exponential:
+    /// `exp(-0) = 1` exactly, so `W(0) = sigma` and `h dW/dh(0) = -d sigma` (the full path
+    /// where `0 / h^2` is not 0, an `h` no state reaches).
+    #[inline(always)]
+    pub fn w_h_dwdh_self(&self, k: &AtH) -> (f64, f64) {
+        let q2 = 0.0 * k.inv_h2;
+        if q2 == 0.0 && 0.0 < k.r2_cut {
+            (k.sigma, k.sigma * (2.0 * q2 - self.dim as f64))
+        } else {
+            self.w_h_dwdh_at(k, 0.0)
+        }
+    }
+
     /// Support radius for smoothing length `h`.
     #[inline(always)]
     pub fn radius(&self, h: f64) -> f64 {
@@ -179,6 +192,22 @@ impl Gaussian {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The self term's shortcut gives the full path's bits, in 1D and 2D, over many `h`.
+    #[test]
+    fn self_term_is_the_zero_distance_term_bit_for_bit() {
+        for dim in [1, 2] {
+            let k = Gaussian::new(dim, 3.0);
+            let mut h = 1e-6;
+            while h < 1e3 {
+                let at = k.at(h);
+                let (a, b) = (k.w_h_dwdh_self(&at), k.w_h_dwdh_at(&at, 0.0));
+                assert_eq!(a.0.to_bits(), b.0.to_bits(), "W at h = {h}");
+                assert_eq!(a.1.to_bits(), b.1.to_bits(), "h dW/dh at h = {h}");
+                h *= 1.37;
+            }
+        }
+    }
 
     /// Midpoint quadrature of `W` and `r W` over the support.
     #[test]

@@ -698,7 +698,7 @@ impl<'a, V: Vector> Walk<'a, V> {
         };
         let mut out = simd::Out {
             sum: {
-                let (w0, dw0) = kernel.w_h_dwdh_at(&at[i], 0.0);
+                let (w0, dw0) = kernel.w_h_dwdh_self(&at[i]);
                 [w0, dw0]
             },
             nacc: &mut *nacc,

@@ -129,7 +129,7 @@ fn size_runs(target: f64, steps: u64) -> usize {
         .max(1.0) as usize
 }
 /// Each size is timed this many times; the best counts (the machine is shared).
-const SIZE_REPEATS: usize = 3;
+const SIZE_REPEATS: usize = 5;
 
 /// One headless run of the speed-against-error table.
 #[derive(Debug, Clone, PartialEq)]
@@ -323,7 +323,7 @@ fn thread_row(r: &ThreadRow) -> Vec<Cell> {
 
 fn sizes_table() -> Table {
     Table::new(
-        "Size scaling (2D chamber lattices, the same 20 steps after one warm-up step at every size, runs summed to 4e6 particle-steps or more, best of 3)",
+        "Size scaling (2D chamber lattices, the same 20 steps after one warm-up step at every size, runs summed to 4e6 particle-steps or more, best of 5)",
         &[
             ("target", 7),
             ("per_unit_length", 0),

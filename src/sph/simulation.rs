@@ -1206,10 +1206,17 @@ impl<V: Vector> Simulation<V> {
             (packed, at)
         };
         // The first inadmissible particle, in a fixed order.
+        // Every test taken (`&`, not `&&`): a few comparisons without a branch each.
         let bad = |p: &Packed<V>| {
-            !(p.n.is_finite() && p.n > 0.0 && p.e.is_finite() && p.c.is_finite() && p.c > 0.0)
-                || !p.x.is_finite()
-                || !p.v.is_finite()
+            let finite = |v: f64| v.abs() < f64::INFINITY;
+            let ok = (p.n > 0.0)
+                & finite(p.n)
+                & finite(p.e)
+                & (p.c > 0.0)
+                & finite(p.c)
+                & p.x.is_finite()
+                & p.v.is_finite();
+            !ok
         };
         // A particle's share of the sweep's work: a fluid particle has all its pairs, twice
         // as dear where it moves (its pairs with approaching partners take the dissipation

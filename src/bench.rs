@@ -424,7 +424,7 @@ struct Plan {
     /// Per ladder: the case at each resolution.
     ladders: Vec<Vec<(i64, Case)>>,
     threads: Option<(Case, u64)>,
-    sizes: Vec<(f64, i64, Case, u64)>,
+    sizes: Vec<(f64, i64, Case)>,
 }
 
 impl Plan {
@@ -521,12 +521,7 @@ fn plan(args: &BenchArgs) -> anyhow::Result<Plan> {
     if all || args.size_scaling {
         let list: &[(f64, i64)] = if args.quick { &SIZES_QUICK } else { &SIZES };
         for &(target, r) in list {
-            sizes.push((
-                target,
-                r,
-                load(&args.cases, CHAMBER, &[resolution(r)])?,
-                SIZE_STEPS,
-            ));
+            sizes.push((target, r, load(&args.cases, CHAMBER, &[resolution(r)])?));
         }
     }
     Ok(Plan {
@@ -1031,7 +1026,7 @@ fn thread_scaling(
 }
 
 fn size_scaling(
-    sizes: &[(f64, i64, Case, u64)],
+    sizes: &[(f64, i64, Case)],
     dir: &Path,
     bar: &ProgressBar,
     report: &mut Report,
@@ -1039,14 +1034,14 @@ fn size_scaling(
     let mut table = sizes_table();
     say(bar, &table.text_header());
     let mut rows = Vec::new();
-    for (target, r, case, steps) in sizes {
+    for (target, r, case) in sizes {
         bar.set_message(format!("size {target:.0e} ({r} per unit length)"));
-        let runs = size_runs(*target, *steps);
+        let runs = size_runs(*target, SIZE_STEPS);
         let mut best: Option<SizeRow> = None;
         for _ in 0..SIZE_REPEATS {
             let mut sum: Option<SizeRow> = None;
             for _ in 0..runs {
-                let run = timed_steps(case, 1, *steps)
+                let run = timed_steps(case, 1, SIZE_STEPS)
                     .with_context(|| format!("size-scaling run at {r} per unit length"))?;
                 let row = sum.get_or_insert(SizeRow {
                     target: *target,

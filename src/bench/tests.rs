@@ -219,7 +219,7 @@ fn table_flags_select_what_runs() {
     .unwrap();
     let targets: Vec<f64> = quick_sizes.sizes.iter().map(|s| s.0).collect();
     assert_eq!(targets, [1e4, 1e5]);
-    for (target, r, case, _) in &quick_sizes.sizes {
+    for (target, r, case) in &quick_sizes.sizes {
         assert_eq!(case.resolution.per_unit_length, *r);
         let n = case.particle_estimate();
         assert!((n / target - 1.0).abs() < 0.1, "{n} particles for {target}");

@@ -607,15 +607,15 @@ fn pair_terms<V: Vector>(
 }
 
 /// What the pass after a sweep gathers over the particles (`Simulation::evaluate`): the first
-/// particle with a bad `Omega` and with a non-finite rate (`usize::MAX` if none), the pair
-/// count, the largest `vsig / h`, the smallest `h / |a|` of the fluid (under a CFL policy
-/// alone; its square root, taken once, is the smallest `sqrt(h / |a|)` to the bit, the root
-/// being monotone) and the force on the walls. Maxima, minima and integer sums are the same in any order; the wall force is
-/// summed along `bands::reduce`'s fixed halving.
+/// particle with a bad `Omega` and with a non-finite rate (`usize::MAX` if none), the largest
+/// `vsig / h`, the smallest `h / |a|` of the fluid (under a CFL policy alone; its square root,
+/// taken once, is the smallest `sqrt(h / |a|)` to the bit, the root being monotone) and the
+/// force on the walls. Maxima and minima are the same in any order; the wall force is summed
+/// along `bands::reduce`'s fixed halving. (The pair count comes from the sweep, which reads
+/// the list lengths anyway.)
 struct Post<V> {
     bad_omega: usize,
     bad_rate: usize,
-    pairs: u64,
     rate_max: f64,
     force_min: f64,
     wall: V,
@@ -626,7 +626,6 @@ impl<V: Vector> Post<V> {
         Post {
             bad_omega: usize::MAX,
             bad_rate: usize::MAX,
-            pairs: 0,
             rate_max: 0.0,
             force_min: f64::INFINITY,
             wall: V::default(),
@@ -637,7 +636,6 @@ impl<V: Vector> Post<V> {
         Post {
             bad_omega: a.bad_omega.min(b.bad_omega),
             bad_rate: a.bad_rate.min(b.bad_rate),
-            pairs: a.pairs + b.pairs,
             rate_max: a.rate_max.max(b.rate_max),
             force_min: a.force_min.min(b.force_min),
             wall: a.wall + b.wall,
@@ -1045,8 +1043,8 @@ impl<V: Vector> Simulation<V> {
     /// follow from it, and (with `pairs`) the pair pass, in one sweep over the particles: each
     /// particle's pairs run a band or so behind its neighbour sums, once the `Omega` of every
     /// partner is complete, so its list is read back from cache rather than memory (see
-    /// `Chunk`).
-    fn sweep(&mut self, want_omega: bool, pairs: bool) {
+    /// `Chunk`). Returns the number of listed pairs (each run once, when `pairs`).
+    fn sweep(&mut self, want_omega: bool, pairs: bool) -> u64 {
         let np = self.x.len();
         let par = self.par();
         self.grid.bands(BAND_MIN_PARTICLES, &mut self.bounds);
@@ -1164,14 +1162,18 @@ impl<V: Vector> Simulation<V> {
                     bands::phase(window!(), bounds, 1, par, &pair_task);
                 }
             }
-            let most = lists.count.iter().copied().max().unwrap_or(0) as usize;
+            let (most, listed) = lists
+                .count
+                .iter()
+                .fold((0, 0), |(m, t), &c| (m.max(c), t + c as u64));
+            let most = most as usize;
             if most <= cap {
-                break;
+                self.acc = acc;
+                return listed;
             }
             // A slab overflowed (particles crowded together): grow and do the sweep again.
             lists.cap = most + most / 4 + 4;
         }
-        self.acc = acc;
     }
 
     /// The equation of state of every particle at the current `(n, e)`, packed for the pair
@@ -1302,7 +1304,7 @@ impl<V: Vector> Simulation<V> {
         let grad_h = self.setup.grad_h;
         let par = self.par();
         // Without grad-h every Omega stays 1.
-        self.sweep(grad_h, true);
+        let listed = self.sweep(grad_h, true);
         // One pass over the particles: the rates, the checks and every reduction.
         let mut a = std::mem::take(&mut self.a);
         let mut ndot = std::mem::take(&mut self.ndot);
@@ -1328,8 +1330,6 @@ impl<V: Vector> Simulation<V> {
                     }
                     (ndot[k], edot[k]) = (ni, ei);
                     let (acc, h) = (&this.acc[i], this.h[i]);
-                    // Each listed pair is two ordered pairs.
-                    r.pairs += 2 * this.lists.count[i] as u64;
                     r.rate_max = r.rate_max.max(acc.vsig_max / h);
                     if this.boundary[i] {
                         // Held at rest: the force it felt goes to the walls' budget.
@@ -1360,7 +1360,8 @@ impl<V: Vector> Simulation<V> {
         if post.bad_rate < np {
             return Err(self.blow_up(post.bad_rate, "non-finite rate of change".into()));
         }
-        self.pairs_last = post.pairs;
+        // Each listed pair is two ordered pairs.
+        self.pairs_last = 2 * listed;
         self.wall_force = post.wall;
         self.rate_max = post.rate_max;
         self.dt_next = match self.dt_policy {

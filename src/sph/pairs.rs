@@ -60,6 +60,26 @@ impl<V: Vector> Acc<V> {
     }
 }
 
+/// Fetches into the cache what the pair loop touches of particle `j`: the two lines of its
+/// `Packed` record up to `p_term`, and its `Acc` line. A prefetch reads nothing and cannot
+/// fault, so `j` need not index the slices (the addresses wrap rather than overflow).
+#[inline(always)]
+pub fn prefetch<V>(packed: &[Packed<V>], acc: *const Acc<V>, j: usize) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        let p = packed.as_ptr().wrapping_add(j) as *const i8;
+        let last = std::mem::offset_of!(Packed<V>, p_term) + 7;
+        // SAFETY: a prefetch hint of any address; nothing is read.
+        unsafe {
+            _mm_prefetch::<_MM_HINT_T0>(p);
+            _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(last));
+            _mm_prefetch::<_MM_HINT_T0>(acc.wrapping_add(j) as *const i8);
+        }
+    }
+    let _ = (packed, acc, j);
+}
+
 /// One particle's listed pairs: partner `j[k]` with `W(r, h_i) = w_i[k]`, `W(r, h_j) = w_j[k]`.
 #[derive(Debug, Clone, Copy)]
 pub struct List<'a> {
@@ -362,11 +382,7 @@ macro_rules! x86_kernels {
                 let acc_at = acc.as_ptr();
                 let fetch = |k: usize| {
                     for l in 0..4 {
-                        let j = *js.get_unchecked(k + l) as usize - base;
-                        let p = packed.as_ptr().add(j) as *const i8;
-                        _mm_prefetch::<_MM_HINT_T0>(p);
-                        _mm_prefetch::<_MM_HINT_T0>(p.add(95));
-                        _mm_prefetch::<_MM_HINT_T0>(acc_at.add(j) as *const i8);
+                        prefetch(packed, acc_at, *js.get_unchecked(k + l) as usize - base);
                     }
                 };
                 while k < groups {

@@ -9,7 +9,7 @@ use super::dim::Vector;
 use super::eos::StiffenedGas;
 use super::kernel::{AtH, Gaussian};
 use super::neighbours::CellGrid;
-use super::pairs::{Acc, List, Packed, PairKernel};
+use super::pairs::{self, Acc, List, Packed, PairKernel};
 use super::params::{MassFluxField, SchemeParams};
 use super::setup::{Lattice, exact_region_measures, lattice};
 use super::simd;
@@ -414,22 +414,8 @@ impl<V: Vector> Chunk<'_, V> {
     /// write first in this sweep (written by `pack` a pass before, so out of cache by now).
     #[inline(always)]
     fn prefetch(&self, i: usize) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            let (_, (_, (_, (_, (_, (_, (_, (packed, acc)))))))) = &self.w;
-            let li = i - self.base;
-            if li < packed.len() && li < acc.len() {
-                use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
-                // SAFETY: prefetches of addresses inside the two slices, nothing read.
-                unsafe {
-                    let p = packed.as_ptr().add(li) as *const i8;
-                    _mm_prefetch::<_MM_HINT_T0>(p);
-                    _mm_prefetch::<_MM_HINT_T0>(p.add(95));
-                    _mm_prefetch::<_MM_HINT_T0>(acc.as_ptr().add(li) as *const i8);
-                }
-            }
-        }
-        let _ = i;
+        let (_, (_, (_, (_, (_, (_, (_, (packed, acc)))))))) = &self.w;
+        pairs::prefetch(packed, acc.as_ptr(), i - self.base);
     }
 
     /// The neighbour sums of `i`, its list into `ring`.

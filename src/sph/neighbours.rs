@@ -50,8 +50,15 @@ impl CellGrid {
     /// (cells larger if the particles spread so far that the grid would have more than
     /// `4 N + 64` cells, as a runaway particle can make it), and gives each cell its reach.
     pub fn build<V: Vector>(&mut self, x: &[V], h: &[f64], cutoff: f64) {
+        self.build_within(x, h, cutoff, extent(x, h));
+    }
+
+    /// `build`, given `Extent::of` the particles (taken in a pass that was over them anyway).
+    pub fn build_within<V: Vector>(&mut self, x: &[V], h: &[f64], cutoff: f64, ext: Extent) {
         debug_assert_eq!(x.len(), h.len());
-        let (bbox, h_max) = extent(x, h);
+        debug_assert!(ext == extent(x, h), "the extent must be the particles'");
+        let Extent { lo, hi, h_max } = ext;
+        let bbox = (lo, hi);
         // Cells for a typical h (the 90th percentile of a fixed sample): most cells then reach
         // two cells, and only those near larger h reach further.
         let mut sample = std::mem::take(&mut self.cell_h2);
@@ -328,36 +335,60 @@ fn admissible(h: f64) -> bool {
     h.is_finite() && h > 0.0
 }
 
-/// The bounding box of `x` and the largest admissible `h`, in one pass: minima and maxima, the
-/// same in any order.
-fn extent<V: Vector>(x: &[V], h: &[f64]) -> (([f64; 2], [f64; 2]), f64) {
-    type Extent = ([f64; 2], [f64; 2], f64);
-    let add = |(mut lo, mut hi, mut h_max): Extent, (p, &h): (&V, &f64)| {
+/// The bounding box of some particles and their largest admissible `h`: minima and maxima,
+/// the same in any order (so however a pass splits the particles).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Extent {
+    pub lo: [f64; 2],
+    pub hi: [f64; 2],
+    pub h_max: f64,
+}
+
+impl Extent {
+    /// Of no particle.
+    pub const EMPTY: Extent = Extent {
+        lo: [f64::INFINITY; 2],
+        hi: [f64::NEG_INFINITY; 2],
+        h_max: 0.0,
+    };
+
+    /// With the particle at `p`, of smoothing length `h`.
+    #[inline(always)]
+    pub fn add<V: Vector>(mut self, p: V, h: f64) -> Extent {
         for k in 0..V::DIM {
             let c = p.get(k);
-            lo[k] = lo[k].min(c);
-            hi[k] = hi[k].max(c);
+            self.lo[k] = self.lo[k].min(c);
+            self.hi[k] = self.hi[k].max(c);
         }
         if admissible(h) {
-            h_max = h_max.max(h);
+            self.h_max = self.h_max.max(h);
         }
-        (lo, hi, h_max)
-    };
-    let empty = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2], 0.0);
-    let merge = |a: Extent, b: Extent| {
+        self
+    }
+
+    /// Of both sets of particles.
+    pub fn merge(a: Extent, b: Extent) -> Extent {
         let m = |f: fn(f64, f64) -> f64, u: [f64; 2], v: [f64; 2]| [f(u[0], v[0]), f(u[1], v[1])];
-        (m(f64::min, a.0, b.0), m(f64::max, a.1, b.1), a.2.max(b.2))
-    };
-    let (lo, hi, h_max) = if x.len() >= PAR_CELLS {
+        Extent {
+            lo: m(f64::min, a.lo, b.lo),
+            hi: m(f64::max, a.hi, b.hi),
+            h_max: a.h_max.max(b.h_max),
+        }
+    }
+}
+
+/// The `Extent` of `x` with smoothing lengths `h`, in one pass.
+fn extent<V: Vector>(x: &[V], h: &[f64]) -> Extent {
+    let add = |e: Extent, (&p, &h): (&V, &f64)| e.add(p, h);
+    if x.len() >= PAR_CELLS {
         x.par_iter()
             .zip(h.par_iter())
             .with_min_len(PAR_CELLS)
-            .fold(|| empty, add)
-            .reduce(|| empty, merge)
+            .fold(|| Extent::EMPTY, add)
+            .reduce(|| Extent::EMPTY, Extent::merge)
     } else {
-        x.iter().zip(h).fold(empty, add)
-    };
-    ((lo, hi), h_max)
+        x.iter().zip(h).fold(Extent::EMPTY, add)
+    }
 }
 
 /// `v[c] = op` over the cells within `r` of `c` (a box, separably: along rows, then across
@@ -434,7 +465,8 @@ mod tests {
         // The same cells as a grid built afresh from the sorted particles.
         let mut fresh = CellGrid::default();
         let (size, h_max) = g.last;
-        fresh.build_sized(&x, &h, cutoff, size, (extent(&x, &h).0, h_max));
+        let e = extent(&x, &h);
+        fresh.build_sized(&x, &h, cutoff, size, ((e.lo, e.hi), h_max));
         assert_eq!(
             (&g.cell_start, &g.cell_of, &g.order, &g.reach),
             (

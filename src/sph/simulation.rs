@@ -8,7 +8,7 @@ use super::bands::{self, Slabs};
 use super::dim::Vector;
 use super::eos::StiffenedGas;
 use super::kernel::{AtH, Gaussian};
-use super::neighbours::CellGrid;
+use super::neighbours::{CellGrid, Extent};
 use super::pairs::{self, Acc, List, Packed, PairKernel};
 use super::params::{MassFluxField, SchemeParams};
 use super::setup::{Lattice, exact_region_measures, lattice};
@@ -57,7 +57,8 @@ struct NeighbourLists {
     count: Vec<u32>,
 }
 
-/// The arrays the first kick and the drift write, split per chunk.
+/// The arrays the first kick and the drift write (with `h` of the drifted state), split per
+/// chunk.
 type Kdk1<'a, V> = (
     &'a mut [V],
     (
@@ -66,9 +67,22 @@ type Kdk1<'a, V> = (
             &'a mut [V],
             (
                 &'a mut [f64],
-                (&'a mut [f64], (&'a mut [f64], &'a mut [f64])),
+                (
+                    &'a mut [f64],
+                    (&'a mut [f64], (&'a mut [f64], &'a mut [f64])),
+                ),
             ),
         ),
+    ),
+);
+
+/// The arrays the pass after a sweep writes: the rates and (closing a step) the state the
+/// second kick gives.
+type PostOut<'a, V> = (
+    &'a mut [V],
+    (
+        &'a mut [f64],
+        (&'a mut [f64], (&'a mut [V], (&'a mut [f64], &'a mut [f64]))),
     ),
 );
 
@@ -843,7 +857,7 @@ impl<V: Vector> Simulation<V> {
         // particle (boundary ones far from the fluid keep it).
         sim.h.fill(sim.setup.eta * dx);
         sim.n.fill(1.0 / vol);
-        sim.sort_by_cell();
+        sim.sort_by_cell(None);
         for (r, &b) in sim.role.iter_mut().zip(&sim.boundary) {
             *r = if b { role::NEAR } else { role::FLUID };
         }
@@ -857,7 +871,7 @@ impl<V: Vector> Simulation<V> {
         sim.pack().map_err(refused)?;
         sim.sweep(false, false);
         sim.n.copy_from_slice(&sim.n_sum);
-        sim.evaluate().map_err(refused)?;
+        sim.evaluate(None).map_err(refused)?;
         sim.initial = sim.totals();
         Ok(sim)
     }
@@ -930,9 +944,13 @@ impl<V: Vector> Simulation<V> {
     /// Builds the cell grid of the coming evaluation (for the smoothing lengths in `h`) and
     /// permutes every per-particle array into its cell order,
     /// so neighbours are near in memory and `CellGrid::for_each_later_run` applies.
-    fn sort_by_cell(&mut self) {
+    /// `ext` is the particles' `Extent` where a pass over them took it (else it is taken here).
+    fn sort_by_cell(&mut self, ext: Option<Extent>) {
         let cutoff = self.kernel.cutoff;
-        self.grid.build(&self.x, &self.h, cutoff);
+        match ext {
+            Some(ext) => self.grid.build_within(&self.x, &self.h, cutoff, ext),
+            None => self.grid.build(&self.x, &self.h, cutoff),
+        }
         if self.grid.is_sorted() {
             return;
         }
@@ -1012,17 +1030,29 @@ impl<V: Vector> Simulation<V> {
         bands::chunks(&mut self.role[..], 0, np, PARALLEL_CHUNK, par, &halo);
     }
 
-    /// `h = eta n^(-1/d)` of every particle, from the current `n`.
-    fn update_h(&mut self) {
+    /// `h = eta n^(-1/d)` of every particle, from the current `n`; returns the particles'
+    /// `Extent` (a step's drift takes both in its own pass instead).
+    fn update_h(&mut self) -> Extent {
         let eta = self.setup.eta;
-        let n = &self.n;
+        let (n, x) = (&self.n, &self.x);
         let set = |s: usize, h: &mut [f64]| {
-            for (h, &n) in h.iter_mut().zip(&n[s..]) {
+            let mut ext = Extent::EMPTY;
+            for (k, (h, &n)) in h.iter_mut().zip(&n[s..]).enumerate() {
                 *h = eta * V::inv_dim_root(n);
+                ext = ext.add(x[s + k], *h);
             }
+            ext
         };
         let (np, par) = (self.h.len(), self.par());
-        bands::chunks(&mut self.h[..], 0, np, PARALLEL_CHUNK, par, &set);
+        bands::reduce(
+            &mut self.h[..],
+            0,
+            np,
+            PARALLEL_CHUNK,
+            par,
+            &set,
+            &Extent::merge,
+        )
     }
 
     /// The neighbour pass (`n_sum`, and `Omega` when `want_omega`), the pressure terms that
@@ -1281,10 +1311,16 @@ impl<V: Vector> Simulation<V> {
         }
     }
 
-    /// Rates at the current state into `a`, `ndot`, `edot`, and the next time step.
-    fn evaluate(&mut self) -> Result<(), BlowUp> {
-        self.update_h();
-        self.sort_by_cell();
+    /// Rates at the current state into `a`, `ndot`, `edot`, and the next time step. Inside a
+    /// step, `step` gives the `Extent` of the drifted particles (whose `h` is then current)
+    /// and the half step of the second kick, which the pass after the sweep applies.
+    fn evaluate(&mut self, step: Option<(Extent, f64)>) -> Result<(), BlowUp> {
+        let ext = match step {
+            Some((ext, _)) => ext,
+            None => self.update_h(),
+        };
+        let kick = step.map(|(_, half)| half);
+        self.sort_by_cell(Some(ext));
         self.assign_roles();
         self.pack()?;
         let grad_h = self.setup.grad_h;
@@ -1295,14 +1331,19 @@ impl<V: Vector> Simulation<V> {
         let mut a = std::mem::take(&mut self.a);
         let mut ndot = std::mem::take(&mut self.ndot);
         let mut edot = std::mem::take(&mut self.edot);
-        let np = self.x.len();
+        let (mut v, mut n, mut e) = (
+            std::mem::take(&mut self.v),
+            std::mem::take(&mut self.n),
+            std::mem::take(&mut self.e),
+        );
+        let np = v.len();
         a.resize(np, V::default());
         ndot.resize(np, 0.0);
         edot.resize(np, 0.0);
         let cfl = matches!(self.dt_policy, DtPolicy::Cfl(_));
         let post = {
             let this = &*self;
-            let task = |s: usize, (a, (ndot, edot)): (&mut [V], (&mut [f64], &mut [f64]))| {
+            let task = |s: usize, (a, (ndot, (edot, (v, (n, e))))): PostOut<'_, V>| {
                 let mut r = Post::<V>::new();
                 for k in 0..a.len() {
                     let i = s + k;
@@ -1315,6 +1356,14 @@ impl<V: Vector> Simulation<V> {
                         r.bad_rate = r.bad_rate.min(i);
                     }
                     (ndot[k], edot[k]) = (ni, ei);
+                    if let Some(half) = kick {
+                        // The second kick, from the half-step state.
+                        if !this.boundary[i] {
+                            v[k] = this.v_half[i] + ai * half;
+                        }
+                        n[k] = this.n_half[i] + ni * half;
+                        e[k] = this.e_half[i] + ei * half;
+                    }
                     let (acc, h) = (&this.acc[i], this.h[i]);
                     r.rate_max = r.rate_max.max(acc.vsig_max / h);
                     if this.boundary[i] {
@@ -1334,10 +1383,17 @@ impl<V: Vector> Simulation<V> {
                 }
                 r
             };
-            let window = (&mut a[..], (&mut ndot[..], &mut edot[..]));
+            let window = (
+                &mut a[..],
+                (
+                    &mut ndot[..],
+                    (&mut edot[..], (&mut v[..], (&mut n[..], &mut e[..]))),
+                ),
+            );
             bands::reduce(window, 0, np, PARALLEL_CHUNK, par, &task, &Post::merge)
         };
         (self.a, self.ndot, self.edot) = (a, ndot, edot);
+        (self.v, self.n, self.e) = (v, n, e);
         if post.bad_omega < np {
             let i = post.bad_omega;
             let omega = self.omega[i];
@@ -1422,8 +1478,11 @@ impl<V: Vector> Simulation<V> {
         let half = 0.5 * dt;
         let wall_before = self.wall_force;
         let (np, par) = (self.x.len(), self.par());
-        {
+        // The first kick and the drift, with `h` of the drifted state and the particles'
+        // extent for the grid.
+        let ext = {
             let (a, ndot, edot, boundary) = (&self.a, &self.ndot, &self.edot, &self.boundary);
+            let eta = self.setup.eta;
             let window = (
                 &mut self.x[..],
                 (
@@ -1434,13 +1493,14 @@ impl<V: Vector> Simulation<V> {
                             &mut self.n[..],
                             (
                                 &mut self.n_half[..],
-                                (&mut self.e[..], &mut self.e_half[..]),
+                                (&mut self.e[..], (&mut self.e_half[..], &mut self.h[..])),
                             ),
                         ),
                     ),
                 ),
             );
-            let kick_drift = |s: usize, (x, (v, (vh, (n, (nh, (e, eh)))))): Kdk1<V>| {
+            let kick_drift = |s: usize, (x, (v, (vh, (n, (nh, (e, (eh, h))))))): Kdk1<V>| {
+                let mut ext = Extent::EMPTY;
                 for k in 0..x.len() {
                     let i = s + k;
                     if boundary[i] {
@@ -1454,27 +1514,23 @@ impl<V: Vector> Simulation<V> {
                     n[k] = nh[k] + ndot[i] * half;
                     eh[k] = e[k] + edot[i] * half;
                     e[k] = eh[k] + edot[i] * half;
+                    h[k] = eta * V::inv_dim_root(n[k]);
+                    ext = ext.add(x[k], h[k]);
                 }
+                ext
             };
-            bands::chunks(window, 0, np, PARALLEL_CHUNK, par, &kick_drift);
-        }
-        self.evaluate()?;
-        {
-            let (a, ndot, edot, boundary) = (&self.a, &self.ndot, &self.edot, &self.boundary);
-            let (vh, nh, eh) = (&self.v_half, &self.n_half, &self.e_half);
-            let window = (&mut self.v[..], (&mut self.n[..], &mut self.e[..]));
-            let kick = |s: usize, (v, (n, e)): (&mut [V], (&mut [f64], &mut [f64]))| {
-                for k in 0..v.len() {
-                    let i = s + k;
-                    if !boundary[i] {
-                        v[k] = vh[i] + a[i] * half;
-                    }
-                    n[k] = nh[i] + ndot[i] * half;
-                    e[k] = eh[i] + edot[i] * half;
-                }
-            };
-            bands::chunks(window, 0, np, PARALLEL_CHUNK, par, &kick);
-        }
+            bands::reduce(
+                window,
+                0,
+                np,
+                PARALLEL_CHUNK,
+                par,
+                &kick_drift,
+                &Extent::merge,
+            )
+        };
+        // The rates at the drifted state, and the second kick.
+        self.evaluate(Some((ext, half)))?;
         // The fluid's momentum changes by dt (F_old + F_new) / 2 in kick-drift-kick; so does
         // what the walls absorb.
         self.wall_impulse += (wall_before + self.wall_force) * half;

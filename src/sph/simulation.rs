@@ -76,16 +76,6 @@ type Kdk1<'a, V> = (
     ),
 );
 
-/// The arrays the pass after a sweep writes: the rates and (closing a step) the state the
-/// second kick gives.
-type PostOut<'a, V> = (
-    &'a mut [V],
-    (
-        &'a mut [f64],
-        (&'a mut [f64], (&'a mut [V], (&'a mut [f64], &'a mut [f64]))),
-    ),
-);
-
 /// How the time step is chosen.
 #[derive(Debug, Clone, Copy)]
 pub enum DtPolicy {
@@ -164,6 +154,8 @@ pub struct Simulation<V: Vector> {
     chunk_bounds: Vec<usize>,
     /// `sweep` may pipeline the passes (where there are chunks enough).
     pipelined: bool,
+    /// Each chunk's share of the checks and reductions, when the sweep takes the rates.
+    posts: Vec<std::sync::Mutex<Post<V>>>,
     // Clock.
     t: f64,
     step: u64,
@@ -179,8 +171,152 @@ pub struct Simulation<V: Vector> {
     initial: Totals,
 }
 
+/// What the pass after the pair sums writes of each particle: its rates and, closing a step,
+/// the state the second kick gives.
+struct StepOut<'a, V> {
+    a: &'a mut [V],
+    ndot: &'a mut [f64],
+    edot: &'a mut [f64],
+    v: &'a mut [V],
+    n: &'a mut [f64],
+    e: &'a mut [f64],
+}
+
+impl<V: Send> bands::Window for StepOut<'_, V> {
+    fn split(self, at: usize) -> (Self, Self) {
+        let (a0, a1) = self.a.split_at_mut(at);
+        let (nd0, nd1) = self.ndot.split_at_mut(at);
+        let (ed0, ed1) = self.edot.split_at_mut(at);
+        let (v0, v1) = self.v.split_at_mut(at);
+        let (n0, n1) = self.n.split_at_mut(at);
+        let (e0, e1) = self.e.split_at_mut(at);
+        (
+            StepOut {
+                a: a0,
+                ndot: nd0,
+                edot: ed0,
+                v: v0,
+                n: n0,
+                e: e0,
+            },
+            StepOut {
+                a: a1,
+                ndot: nd1,
+                edot: ed1,
+                v: v1,
+                n: n1,
+                e: e1,
+            },
+        )
+    }
+}
+
+/// The `Fin` of a simulation's current state (a macro, so that it borrows only the fields it
+/// reads, beside the mutable borrows of the arrays the rates are written to).
+macro_rules! fin {
+    ($sim:ident, $kick:expr) => {
+        Fin {
+            kick: $kick,
+            grad_h: $sim.setup.grad_h,
+            cfl: matches!($sim.dt_policy, DtPolicy::Cfl(_)),
+            flux_rho: $sim.params.mass_flux_field == MassFluxField::Rho,
+            flux_energy: $sim.params.mass_flux_in_energy && $sim.params.mass_flux_on(),
+            h: &$sim.h,
+            boundary: &$sim.boundary,
+            v_half: &$sim.v_half,
+            n_half: &$sim.n_half,
+            e_half: &$sim.e_half,
+        }
+    };
+}
+
+/// The `StepOut` of all of a simulation's particles (a macro for the reason `fin!` is one).
+macro_rules! step_out {
+    ($sim:ident) => {
+        StepOut {
+            a: &mut $sim.a[..],
+            ndot: &mut $sim.ndot[..],
+            edot: &mut $sim.edot[..],
+            v: &mut $sim.v[..],
+            n: &mut $sim.n[..],
+            e: &mut $sim.e[..],
+        }
+    };
+}
+
+/// What the rates of a particle need besides its packed state, pair sums and `Omega`.
+struct Fin<'a, V> {
+    /// The second kick's half step, when the evaluation closes a step.
+    kick: Option<f64>,
+    grad_h: bool,
+    cfl: bool,
+    flux_rho: bool,
+    /// The mass flux carried into the energy equation.
+    flux_energy: bool,
+    h: &'a [f64],
+    boundary: &'a [bool],
+    v_half: &'a [V],
+    n_half: &'a [f64],
+    e_half: &'a [f64],
+}
+
+impl<V: Vector> Fin<'_, V> {
+    /// Particle `i`'s rates from its pair sums `s` (window index `li` of `out`), its second
+    /// kick, and its share of the checks and reductions in `r`.
+    #[inline(always)]
+    fn particle(
+        &self,
+        i: usize,
+        p: &Packed<V>,
+        s: &Acc<V>,
+        omega: f64,
+        (out, li): (&mut StepOut<'_, V>, usize),
+        r: &mut Post<V>,
+    ) {
+        if self.grad_h && !(omega.is_finite() && omega > 0.0) {
+            r.bad_omega = r.bad_omega.min(i);
+        }
+        let d_i = if self.flux_rho { s.flux / p.m } else { s.flux };
+        let mut ei = pressure::energy_rate(p.p_term, p.m, s.div) + s.heat;
+        if self.flux_energy {
+            ei += mass_flux::energy_rate(p.p, p.m, p.n, d_i);
+        }
+        let ai = s.force * (1.0 / p.m) + s.visc;
+        let ni = density_rate::n_rate(s.div, omega, d_i);
+        if !(ai.is_finite() && ni.is_finite() && ei.is_finite()) {
+            r.bad_rate = r.bad_rate.min(i);
+        }
+        (out.ndot[li], out.edot[li]) = (ni, ei);
+        if let Some(half) = self.kick {
+            // The second kick, from the half-step state.
+            if !self.boundary[i] {
+                out.v[li] = self.v_half[i] + ai * half;
+            }
+            out.n[li] = self.n_half[i] + ni * half;
+            out.e[li] = self.e_half[i] + ei * half;
+        }
+        let h = self.h[i];
+        r.rate_max = r.rate_max.max(s.vsig_max / h);
+        if self.boundary[i] {
+            // Held at rest: the force it felt goes to the walls' budget.
+            r.wall += ai * p.m;
+            out.a[li] = V::default();
+        } else {
+            out.a[li] = ai;
+            // `dt <= C sqrt(h / |a|)` over the fluid.
+            if self.cfl {
+                let an = ai.norm2().sqrt();
+                if an > 0.0 {
+                    r.force_min = r.force_min.min(h / an);
+                }
+            }
+        }
+    }
+}
+
 /// The arrays a chunk of `Simulation::sweep` writes: neighbour sums, the lists (partners,
-/// `W` at both smoothing lengths, counts), `n_sum`, `Omega`, packed state, pair sums.
+/// `W` at both smoothing lengths, counts), `n_sum`, `Omega`, packed state, pair sums and what
+/// the rates write.
 type SweepWindow<'a, V> = (
     &'a mut [[f64; 2]],
     (
@@ -193,7 +329,10 @@ type SweepWindow<'a, V> = (
                     &'a mut [u32],
                     (
                         &'a mut [f64],
-                        (&'a mut [f64], (&'a mut [Packed<V>], &'a mut [Acc<V>])),
+                        (
+                            &'a mut [f64],
+                            (&'a mut [Packed<V>], (&'a mut [Acc<V>], StepOut<'a, V>)),
+                        ),
                     ),
                 ),
             ),
@@ -280,11 +419,13 @@ struct ChunkCtx<'a, V> {
     bounds: &'a [usize],
     /// The bands (see `bands`): a pair's partner lies in its band or the next.
     bands: &'a [usize],
-    n: &'a [f64],
     cap: usize,
     want_omega: bool,
     /// Whether the pair terms run (else the sums alone).
     pairs: bool,
+    /// Where the chunks take each particle's rates as its pair sums complete (a pipelined
+    /// sweep of an evaluation), and each chunk's share of the checks and reductions.
+    fin: Option<(Fin<'a, V>, &'a [std::sync::Mutex<Post<V>>])>,
 }
 
 /// The end of the band that holds particle `i` (the particle count past the last band).
@@ -328,17 +469,25 @@ impl<'a, V: Vector> ChunkCtx<'a, V> {
         let even = c % 2 == 0;
         Chunk {
             ctx: self,
+            c,
             base,
             w,
             range: s..e,
             first_end,
+            second_end: band_end(bands, first_end).min(e),
             last_start,
             next_first_end,
+            next_second_end: if has_next {
+                band_end(bands, next_first_end)
+            } else {
+                e
+            },
             prev_last_start,
             defer_first: even && c > 0,
             defer_last: even && has_next,
             even,
             hits: simd::Hits::default(),
+            post: Post::new(),
         }
     }
 }
@@ -356,18 +505,26 @@ impl<'a, V: Vector> ChunkCtx<'a, V> {
 /// by the particles alone, and the results are the same bits whatever the thread count.
 struct Chunk<'w, V> {
     ctx: &'w ChunkCtx<'w, V>,
+    /// Its index among the sweep's chunks.
+    c: usize,
     base: usize,
     w: SweepWindow<'w, V>,
     range: std::ops::Range<usize>,
     first_end: usize,
+    /// The end of its second band.
+    second_end: usize,
     last_start: usize,
     next_first_end: usize,
+    /// The end of the next chunk's second band.
+    next_second_end: usize,
     prev_last_start: usize,
     defer_first: bool,
     defer_last: bool,
     even: bool,
     /// The walks' hit buffer, shared by the chunk's particles.
     hits: simd::Hits,
+    /// Its share of the checks and reductions over the particles it takes the rates of.
+    post: Post<V>,
 }
 
 impl<V: Vector> Chunk<'_, V> {
@@ -380,6 +537,17 @@ impl<V: Vector> Chunk<'_, V> {
         let (s, e) = (self.range.start, self.range.end);
         let p_end = if self.defer_last { self.last_start } else { e };
         let mut p_next = if self.defer_first { self.first_end } else { s };
+        // A particle's pair sums are complete once its own pairs ran, except in the bands
+        // that pairs run elsewhere reach: an even chunk's first two (its first band's pairs
+        // run in the odd chunk before), an odd chunk's first (the even chunk before has its
+        // last band's pairs run here, after this loop). Those take their rates later.
+        let fin_from = if !self.even {
+            self.first_end
+        } else if self.defer_first {
+            self.second_end
+        } else {
+            s
+        };
         self.zero_sums();
         ring.reset();
         for k in s..e {
@@ -396,6 +564,9 @@ impl<V: Vector> Chunk<'_, V> {
                 && last as usize <= k
             {
                 self.pairs_from(p_next, ring, start as usize, count as usize);
+                if p_next >= fin_from {
+                    self.finish(p_next);
+                }
                 ring.pending.pop_front();
                 p_next += 1;
             }
@@ -408,6 +579,9 @@ impl<V: Vector> Chunk<'_, V> {
         }
         while let Some((start, count, _)) = ring.pending.pop_front() {
             self.pairs_from(p_next, ring, start as usize, count as usize);
+            if p_next >= fin_from {
+                self.finish(p_next);
+            }
             p_next += 1;
         }
         debug_assert!(!self.ctx.pairs || p_next == p_end);
@@ -415,12 +589,42 @@ impl<V: Vector> Chunk<'_, V> {
             // Every partner of these is complete now: the last band of the chunk before (its
             // partners there and in this chunk's first band), the first band of the chunk
             // after (there and in its second band, which that chunk completed).
+            // Then their rates, and those of the bands they complete: this chunk's first,
+            // the next chunk's second.
             for i in self.prev_last_start..s {
                 self.pairs(i);
+                self.finish(i);
+            }
+            for i in s..self.first_end {
+                self.finish(i);
             }
             for i in e..self.next_first_end {
                 self.pairs(i);
+                self.finish(i);
             }
+            for i in self.next_first_end..self.next_second_end {
+                self.finish(i);
+            }
+        }
+        if let Some((_, posts)) = &self.ctx.fin {
+            *posts[self.c].lock().unwrap_or_else(|e| e.into_inner()) = self.post;
+        }
+    }
+
+    /// Particle `i`'s pair sums are complete: its rates (when the chunks take them).
+    #[inline(always)]
+    fn finish(&mut self, i: usize) {
+        if let Some((fin, _)) = &self.ctx.fin {
+            let li = i - self.base;
+            let (_, (_, (_, (_, (_, (_, (omega, (packed, (acc, out))))))))) = &mut self.w;
+            fin.particle(
+                i,
+                &packed[li],
+                &acc[li],
+                omega[li],
+                (out, li),
+                &mut self.post,
+            );
         }
     }
 
@@ -428,7 +632,7 @@ impl<V: Vector> Chunk<'_, V> {
     /// write first in this sweep (written by `pack` a pass before, so out of cache by now).
     #[inline(always)]
     fn prefetch(&self, i: usize) {
-        let (_, (_, (_, (_, (_, (_, (_, (packed, acc)))))))) = &self.w;
+        let (_, (_, (_, (_, (_, (_, (_, (packed, (acc, _))))))))) = &self.w;
         pairs::prefetch(packed, acc.as_ptr(), i - self.base);
     }
 
@@ -464,7 +668,7 @@ impl<V: Vector> Chunk<'_, V> {
             w_i: &ring.w_i[start..start + count],
             w_j: &ring.w_j[start..start + count],
         };
-        let (_, (_, (_, (_, (_, (_, (_, (packed, acc)))))))) = &mut self.w;
+        let (_, (_, (_, (_, (_, (_, (_, (packed, (acc, _))))))))) = &mut self.w;
         pair_terms(self.ctx, self.base, packed, acc, i, list);
     }
 
@@ -527,7 +731,7 @@ impl<V: Vector> Chunk<'_, V> {
     fn start_pairs(&mut self, i: usize) {
         if self.ctx.pairs {
             let li = i - self.base;
-            let (_, (_, (_, (_, (_, (_, (_, (packed, acc)))))))) = &mut self.w;
+            let (_, (_, (_, (_, (_, (_, (_, (packed, (acc, _))))))))) = &mut self.w;
             acc[li] = Acc {
                 vsig_max: 2.0 * packed[li].c,
                 ..Acc::default()
@@ -543,7 +747,7 @@ impl<V: Vector> Chunk<'_, V> {
         if self.ctx.walk.roles[i] <= role::NEAR {
             n_sum[li] = nacc[li][0];
             if self.ctx.want_omega {
-                omega[li] = grad_h::omega(self.ctx.n[i], V::DIM, nacc[li][1]);
+                omega[li] = grad_h::omega(packed[li].n, V::DIM, nacc[li][1]);
             }
         }
         let p = &mut packed[li];
@@ -563,7 +767,7 @@ impl<V: Vector> Chunk<'_, V> {
     #[inline(always)]
     fn pairs(&mut self, i: usize) {
         let slab = self.listed(i);
-        let (_, (js, (wis, (wjs, (_, (_, (_, (packed, acc)))))))) = &mut self.w;
+        let (_, (js, (wis, (wjs, (_, (_, (_, (packed, (acc, _))))))))) = &mut self.w;
         let list = List {
             j: &js.data[slab.clone()],
             w_i: &wis.data[slab.clone()],
@@ -611,8 +815,10 @@ fn pair_terms<V: Vector>(
 /// `vsig / h`, the smallest `h / |a|` of the fluid (under a CFL policy alone; its square root,
 /// taken once, is the smallest `sqrt(h / |a|)` to the bit, the root being monotone) and the
 /// force on the walls. Maxima and minima are the same in any order; the wall force is summed
-/// along `bands::reduce`'s fixed halving. (The pair count comes from the sweep, which reads
-/// the list lengths anyway.)
+/// along `bands::reduce`'s fixed halving, or (when the sweep takes the rates) per chunk in
+/// particle order, then over the chunks in order. (The pair count comes from the sweep, which
+/// reads the list lengths anyway.)
+#[derive(Debug, Clone, Copy)]
 struct Post<V> {
     bad_omega: usize,
     bad_rate: usize,
@@ -831,6 +1037,7 @@ impl<V: Vector> Simulation<V> {
             simd: simd::Level::best(),
             chunk_bounds: Vec::new(),
             pipelined: true,
+            posts: Vec::new(),
             lists: NeighbourLists {
                 // The mean count of a uniform lattice (half of which are later neighbours) and
                 // a margin; grown on demand.
@@ -869,7 +1076,7 @@ impl<V: Vector> Simulation<V> {
         };
         // The neighbour sums alone (its pressure terms need the packed state).
         sim.pack().map_err(refused)?;
-        sim.sweep(false, false);
+        sim.sweep(false, false, None);
         sim.n.copy_from_slice(&sim.n_sum);
         sim.evaluate(None).map_err(refused)?;
         sim.initial = sim.totals();
@@ -1059,8 +1266,16 @@ impl<V: Vector> Simulation<V> {
     /// follow from it, and (with `pairs`) the pair pass, in one sweep over the particles: each
     /// particle's pairs run a band or so behind its neighbour sums, once the `Omega` of every
     /// partner is complete, so its list is read back from cache rather than memory (see
-    /// `Chunk`). Returns the number of listed pairs (each run once, when `pairs`).
-    fn sweep(&mut self, want_omega: bool, pairs: bool) -> u64 {
+    /// `Chunk`). With `rates` (and `pairs`), a pipelined sweep also takes each particle's rates
+    /// as its pair sums complete, with the second kick of `Some(half)`, and returns the checks
+    /// and reductions (else the caller's pass takes them). Returns the number of listed pairs
+    /// (each run once, when `pairs`).
+    fn sweep(
+        &mut self,
+        want_omega: bool,
+        pairs: bool,
+        rates: Option<Option<f64>>,
+    ) -> (u64, Option<Post<V>>) {
         let np = self.x.len();
         let par = self.par();
         self.grid.bands(BAND_MIN_PARTICLES, &mut self.bounds);
@@ -1076,6 +1291,15 @@ impl<V: Vector> Simulation<V> {
         }
         let mut acc = std::mem::take(&mut self.acc);
         acc.resize(np, Acc::default());
+        self.a.resize(np, V::default());
+        self.ndot.resize(np, 0.0);
+        self.edot.resize(np, 0.0);
+        let rates = rates.filter(|_| piped && pairs);
+        let chunks = self.chunk_bounds.len().saturating_sub(1);
+        if rates.is_some() {
+            self.posts
+                .resize_with(chunks, || std::sync::Mutex::new(Post::new()));
+        }
         loop {
             let lists = &mut self.lists;
             let cap = lists.cap.max(1);
@@ -1111,10 +1335,10 @@ impl<V: Vector> Simulation<V> {
                     &self.bounds
                 },
                 bands: &self.bounds,
-                n: &self.n,
                 cap,
                 want_omega,
                 pairs,
+                fin: rates.map(|kick| (fin!(self, kick), &self.posts[..])),
             };
             macro_rules! window {
                 () => {
@@ -1141,7 +1365,10 @@ impl<V: Vector> Simulation<V> {
                                             &mut self.n_sum[..],
                                             (
                                                 &mut self.omega[..],
-                                                (&mut self.packed[..], &mut acc[..]),
+                                                (
+                                                    &mut self.packed[..],
+                                                    (&mut acc[..], step_out!(self)),
+                                                ),
                                             ),
                                         ),
                                     ),
@@ -1185,7 +1412,14 @@ impl<V: Vector> Simulation<V> {
             let most = most as usize;
             if most <= cap {
                 self.acc = acc;
-                return listed;
+                // The chunks' shares, in chunk order.
+                let post = rates.map(|_| {
+                    self.posts[..chunks]
+                        .iter_mut()
+                        .map(|p| *p.get_mut().unwrap_or_else(|e| e.into_inner()))
+                        .fold(Post::new(), Post::merge)
+                });
+                return (listed, post);
             }
             // A slab overflowed (particles crowded together): grow and do the sweep again.
             lists.cap = most + most / 4 + 4;
@@ -1325,75 +1559,34 @@ impl<V: Vector> Simulation<V> {
         self.pack()?;
         let grad_h = self.setup.grad_h;
         let par = self.par();
-        // Without grad-h every Omega stays 1.
-        let listed = self.sweep(grad_h, true);
-        // One pass over the particles: the rates, the checks and every reduction.
-        let mut a = std::mem::take(&mut self.a);
-        let mut ndot = std::mem::take(&mut self.ndot);
-        let mut edot = std::mem::take(&mut self.edot);
-        let (mut v, mut n, mut e) = (
-            std::mem::take(&mut self.v),
-            std::mem::take(&mut self.n),
-            std::mem::take(&mut self.e),
-        );
-        let np = v.len();
-        a.resize(np, V::default());
-        ndot.resize(np, 0.0);
-        edot.resize(np, 0.0);
-        let cfl = matches!(self.dt_policy, DtPolicy::Cfl(_));
-        let post = {
-            let this = &*self;
-            let task = |s: usize, (a, (ndot, (edot, (v, (n, e))))): PostOut<'_, V>| {
-                let mut r = Post::<V>::new();
-                for k in 0..a.len() {
-                    let i = s + k;
-                    let omega = this.omega[i];
-                    if grad_h && !(omega.is_finite() && omega > 0.0) {
-                        r.bad_omega = r.bad_omega.min(i);
+        // Without grad-h every Omega stays 1. A pipelined sweep takes the rates as it goes.
+        let (listed, post) = self.sweep(grad_h, true, Some(kick));
+        let np = self.x.len();
+        let post = match post {
+            Some(post) => post,
+            None => {
+                // One pass over the particles: the rates, the checks and every reduction.
+                let fin = fin!(self, kick);
+                let (omega, packed, acc) = (&self.omega, &self.packed, &self.acc);
+                let task = |s: usize, mut out: StepOut<'_, V>| {
+                    let mut r = Post::<V>::new();
+                    for k in 0..out.a.len() {
+                        let i = s + k;
+                        fin.particle(i, &packed[i], &acc[i], omega[i], (&mut out, k), &mut r);
                     }
-                    let (ai, ni, ei) = this.finish(i);
-                    if !(ai.is_finite() && ni.is_finite() && ei.is_finite()) {
-                        r.bad_rate = r.bad_rate.min(i);
-                    }
-                    (ndot[k], edot[k]) = (ni, ei);
-                    if let Some(half) = kick {
-                        // The second kick, from the half-step state.
-                        if !this.boundary[i] {
-                            v[k] = this.v_half[i] + ai * half;
-                        }
-                        n[k] = this.n_half[i] + ni * half;
-                        e[k] = this.e_half[i] + ei * half;
-                    }
-                    let (acc, h) = (&this.acc[i], this.h[i]);
-                    r.rate_max = r.rate_max.max(acc.vsig_max / h);
-                    if this.boundary[i] {
-                        // Held at rest: the force it felt goes to the walls' budget.
-                        r.wall += ai * this.m[i];
-                        a[k] = V::default();
-                    } else {
-                        a[k] = ai;
-                        // `dt <= C sqrt(h / |a|)` over the fluid.
-                        if cfl {
-                            let an = ai.norm2().sqrt();
-                            if an > 0.0 {
-                                r.force_min = r.force_min.min(h / an);
-                            }
-                        }
-                    }
-                }
-                r
-            };
-            let window = (
-                &mut a[..],
-                (
-                    &mut ndot[..],
-                    (&mut edot[..], (&mut v[..], (&mut n[..], &mut e[..]))),
-                ),
-            );
-            bands::reduce(window, 0, np, PARALLEL_CHUNK, par, &task, &Post::merge)
+                    r
+                };
+                bands::reduce(
+                    step_out!(self),
+                    0,
+                    np,
+                    PARALLEL_CHUNK,
+                    par,
+                    &task,
+                    &Post::merge,
+                )
+            }
         };
-        (self.a, self.ndot, self.edot) = (a, ndot, edot);
-        (self.v, self.n, self.e) = (v, n, e);
         if post.bad_omega < np {
             let i = post.bad_omega;
             let omega = self.omega[i];
@@ -1411,20 +1604,6 @@ impl<V: Vector> Simulation<V> {
             DtPolicy::Cfl(c) => (c / post.rate_max).min(c * post.force_min.sqrt()),
         };
         Ok(())
-    }
-
-    /// `(a_i, ndot_i, edot_i)` from the pair sums of particle `i`.
-    fn finish(&self, i: usize) -> (V, f64, f64) {
-        let (s, p) = (&self.acc[i], &self.packed[i]);
-        let params = &self.params;
-        let flux_rho = params.mass_flux_field == MassFluxField::Rho;
-        let d_i = if flux_rho { s.flux / p.m } else { s.flux };
-        let mut edot = pressure::energy_rate(p.p_term, p.m, s.div) + s.heat;
-        if params.mass_flux_in_energy && params.mass_flux_on() {
-            edot += mass_flux::energy_rate(p.p, p.m, p.n, d_i);
-        }
-        let a = s.force * (1.0 / p.m) + s.visc;
-        (a, density_rate::n_rate(s.div, self.omega[i], d_i), edot)
     }
 
     /// One kick-drift-kick step; `n` and `e` are integrated beside `v`, and the rates are

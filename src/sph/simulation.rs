@@ -299,7 +299,7 @@ impl<V: Vector> Fin<'_, V> {
         r.rate_max = r.rate_max.max(s.vsig_max / h);
         if self.boundary[i] {
             // Held at rest: the force it felt goes to the walls' budget.
-            r.wall += ai * p.m;
+            r.add_wall(ai * p.m);
             out.a[li] = V::default();
         } else {
             out.a[li] = ai;
@@ -825,6 +825,9 @@ struct Post<V> {
     rate_max: f64,
     force_min: f64,
     wall: V,
+    /// What the compensated (Kahan) sum of `wall` has lost so far, negated: the walls' forces
+    /// are large and opposing, and a chunk sums thousands of them in a row.
+    wall_lost: V,
 }
 
 impl<V: Vector> Post<V> {
@@ -835,6 +838,7 @@ impl<V: Vector> Post<V> {
             rate_max: 0.0,
             force_min: f64::INFINITY,
             wall: V::default(),
+            wall_lost: V::default(),
         }
     }
 
@@ -845,7 +849,21 @@ impl<V: Vector> Post<V> {
             rate_max: a.rate_max.max(b.rate_max),
             force_min: a.force_min.min(b.force_min),
             wall: a.wall + b.wall,
+            wall_lost: a.wall_lost + b.wall_lost,
         }
+    }
+
+    #[inline(always)]
+    fn add_wall(&mut self, f: V) {
+        let y = f - self.wall_lost;
+        let t = self.wall + y;
+        self.wall_lost = (t - self.wall) - y;
+        self.wall = t;
+    }
+
+    /// The force on the walls.
+    fn wall_force(&self) -> V {
+        self.wall - self.wall_lost
     }
 }
 
@@ -1412,13 +1430,20 @@ impl<V: Vector> Simulation<V> {
             let most = most as usize;
             if most <= cap {
                 self.acc = acc;
-                // The chunks' shares, in chunk order.
-                let post = rates.map(|_| {
-                    self.posts[..chunks]
-                        .iter_mut()
-                        .map(|p| *p.get_mut().unwrap_or_else(|e| e.into_inner()))
-                        .fold(Post::new(), Post::merge)
-                });
+                // The chunks' shares, merged pairwise along a fixed halving of the chunks (the
+                // wall force, a sum of large opposing forces, keeps the round-off of the pass's
+                // own halving).
+                fn halving<V: Vector>(p: &mut [std::sync::Mutex<Post<V>>]) -> Post<V> {
+                    match p.len() {
+                        0 => Post::new(),
+                        1 => *p[0].get_mut().unwrap_or_else(|e| e.into_inner()),
+                        n => {
+                            let (a, b) = p.split_at_mut(n / 2);
+                            Post::merge(halving(a), halving(b))
+                        }
+                    }
+                }
+                let post = rates.map(|_| halving(&mut self.posts[..chunks]));
                 return (listed, post);
             }
             // A slab overflowed (particles crowded together): grow and do the sweep again.
@@ -1597,7 +1622,7 @@ impl<V: Vector> Simulation<V> {
         }
         // Each listed pair is two ordered pairs.
         self.pairs_last = 2 * listed;
-        self.wall_force = post.wall;
+        self.wall_force = post.wall_force();
         self.rate_max = post.rate_max;
         self.dt_next = match self.dt_policy {
             DtPolicy::Fixed(dt) => dt,

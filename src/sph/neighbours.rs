@@ -49,16 +49,10 @@ impl CellGrid {
     /// Sorts `x` into cells for particles of smoothing lengths `h` and support `cutoff h`
     /// (cells larger if the particles spread so far that the grid would have more than
     /// `4 N + 64` cells, as a runaway particle can make it), and gives each cell its reach.
-    pub fn build<V: Vector>(&mut self, x: &[V], h: &[f64], cutoff: f64) {
-        self.build_within(x, h, cutoff, extent(x, h));
-    }
-
-    /// `build`, given `Extent::of` the particles (taken in a pass that was over them anyway).
-    pub fn build_within<V: Vector>(&mut self, x: &[V], h: &[f64], cutoff: f64, ext: Extent) {
+    /// `ext` is `Extent::of` the particles (taken in a pass that was over them anyway).
+    pub fn build<V: Vector>(&mut self, x: &[V], h: &[f64], cutoff: f64, ext: Extent) {
         debug_assert_eq!(x.len(), h.len());
-        debug_assert!(ext == extent(x, h), "the extent must be the particles'");
-        let Extent { lo, hi, h_max } = ext;
-        let bbox = (lo, hi);
+        debug_assert!(ext == Extent::of(x, h), "the extent must be the particles'");
         // Cells for a typical h (the 90th percentile of a fixed sample): most cells then reach
         // two cells, and only those near larger h reach further.
         let mut sample = std::mem::take(&mut self.cell_h2);
@@ -76,11 +70,11 @@ impl CellGrid {
             *sample.select_nth_unstable_by(k, f64::total_cmp).1
         };
         self.cell_h2 = sample;
-        let h_max = h_max.max(h_typ);
+        let h_max = ext.h_max.max(h_typ);
         let cell_size =
             (cutoff * h_typ / Self::REACH as f64).max(cutoff * h_max / Self::MAX_REACH as f64);
         self.last = (cell_size, h_max);
-        self.build_sized(x, h, cutoff, cell_size, (bbox, h_max));
+        self.build_sized(x, h, cutoff, cell_size, Extent { h_max, ..ext });
     }
 
     /// The grid of the same particles after they were permuted into its `order`: the cells
@@ -111,7 +105,11 @@ impl CellGrid {
         h: &[f64],
         cutoff: f64,
         cell_size: f64,
-        ((mut lo, mut hi), h_max): (([f64; 2], [f64; 2]), f64),
+        Extent {
+            mut lo,
+            mut hi,
+            h_max,
+        }: Extent,
     ) {
         let d = V::DIM;
         if x.is_empty() {
@@ -377,17 +375,19 @@ impl Extent {
     }
 }
 
-/// The `Extent` of `x` with smoothing lengths `h`, in one pass.
-fn extent<V: Vector>(x: &[V], h: &[f64]) -> Extent {
-    let add = |e: Extent, (&p, &h): (&V, &f64)| e.add(p, h);
-    if x.len() >= PAR_CELLS {
-        x.par_iter()
-            .zip(h.par_iter())
-            .with_min_len(PAR_CELLS)
-            .fold(|| Extent::EMPTY, add)
-            .reduce(|| Extent::EMPTY, Extent::merge)
-    } else {
-        x.iter().zip(h).fold(Extent::EMPTY, add)
+impl Extent {
+    /// Of the particles at `x` with smoothing lengths `h`, in one pass.
+    pub fn of<V: Vector>(x: &[V], h: &[f64]) -> Extent {
+        let add = |e: Extent, (&p, &h): (&V, &f64)| e.add(p, h);
+        if x.len() >= PAR_CELLS {
+            x.par_iter()
+                .zip(h.par_iter())
+                .with_min_len(PAR_CELLS)
+                .fold(|| Extent::EMPTY, add)
+                .reduce(|| Extent::EMPTY, Extent::merge)
+        } else {
+            x.iter().zip(h).fold(Extent::EMPTY, add)
+        }
     }
 }
 
@@ -456,7 +456,7 @@ mod tests {
     /// once the particles are in cell order.
     fn check<V: Vector>(x: &[V], h: &[f64], cutoff: f64) {
         let mut g = CellGrid::default();
-        g.build(x, h, cutoff);
+        g.build(x, h, cutoff, Extent::of(x, h));
         let order = g.order().to_vec();
         let x: Vec<V> = order.iter().map(|&j| x[j as usize]).collect();
         let h: Vec<f64> = order.iter().map(|&j| h[j as usize]).collect();
@@ -465,8 +465,8 @@ mod tests {
         // The same cells as a grid built afresh from the sorted particles.
         let mut fresh = CellGrid::default();
         let (size, h_max) = g.last;
-        let e = extent(&x, &h);
-        fresh.build_sized(&x, &h, cutoff, size, ((e.lo, e.hi), h_max));
+        let ext = Extent::of(&x, &h);
+        fresh.build_sized(&x, &h, cutoff, size, Extent { h_max, ..ext });
         assert_eq!(
             (&g.cell_start, &g.cell_of, &g.order, &g.reach),
             (
@@ -545,7 +545,7 @@ mod tests {
             .collect();
         check(&x, &h, 3.0);
         let mut g = CellGrid::default();
-        g.build(&x, &h, 3.0);
+        g.build(&x, &h, 3.0, Extent::of(&x, &h));
         let small = g
             .reach
             .iter()

@@ -76,6 +76,12 @@ type Kdk1<'a, V> = (
     ),
 );
 
+/// `h = eta n^(-1/d)`.
+#[inline(always)]
+fn smoothing_length<V: Vector>(eta: f64, n: f64) -> f64 {
+    eta * V::inv_dim_root(n)
+}
+
 /// How the time step is chosen.
 #[derive(Debug, Clone, Copy)]
 pub enum DtPolicy {
@@ -814,10 +820,10 @@ fn pair_terms<V: Vector>(
 /// particle with a bad `Omega` and with a non-finite rate (`usize::MAX` if none), the largest
 /// `vsig / h`, the smallest `h / |a|` of the fluid (under a CFL policy alone; its square root,
 /// taken once, is the smallest `sqrt(h / |a|)` to the bit, the root being monotone) and the
-/// force on the walls. Maxima and minima are the same in any order; the wall force is summed
-/// along `bands::reduce`'s fixed halving, or (when the sweep takes the rates) per chunk in
-/// particle order, then over the chunks in order. (The pair count comes from the sweep, which
-/// reads the list lengths anyway.)
+/// force on the walls. Maxima and minima are the same in any order; the wall force is a
+/// compensated sum in particle order over a chunk of particles, the chunks' sums merged along a
+/// fixed halving (`bands::reduce`'s, or the sweep's chunks'). (The pair count comes from the
+/// sweep, which reads the list lengths anyway.)
 #[derive(Debug, Clone, Copy)]
 struct Post<V> {
     bad_omega: usize,
@@ -1082,7 +1088,7 @@ impl<V: Vector> Simulation<V> {
         // particle (boundary ones far from the fluid keep it).
         sim.h.fill(sim.setup.eta * dx);
         sim.n.fill(1.0 / vol);
-        sim.sort_by_cell(None);
+        sim.sort_by_cell(Extent::of(&sim.x, &sim.h));
         for (r, &b) in sim.role.iter_mut().zip(&sim.boundary) {
             *r = if b { role::NEAR } else { role::FLUID };
         }
@@ -1094,7 +1100,7 @@ impl<V: Vector> Simulation<V> {
         };
         // The neighbour sums alone (its pressure terms need the packed state).
         sim.pack().map_err(refused)?;
-        sim.sweep(false, false, None);
+        sim.sweep(false, None);
         sim.n.copy_from_slice(&sim.n_sum);
         sim.evaluate(None).map_err(refused)?;
         sim.initial = sim.totals();
@@ -1169,13 +1175,10 @@ impl<V: Vector> Simulation<V> {
     /// Builds the cell grid of the coming evaluation (for the smoothing lengths in `h`) and
     /// permutes every per-particle array into its cell order,
     /// so neighbours are near in memory and `CellGrid::for_each_later_run` applies.
-    /// `ext` is the particles' `Extent` where a pass over them took it (else it is taken here).
-    fn sort_by_cell(&mut self, ext: Option<Extent>) {
+    /// `ext` is the particles' `Extent`, taken in a pass that was over them anyway.
+    fn sort_by_cell(&mut self, ext: Extent) {
         let cutoff = self.kernel.cutoff;
-        match ext {
-            Some(ext) => self.grid.build_within(&self.x, &self.h, cutoff, ext),
-            None => self.grid.build(&self.x, &self.h, cutoff),
-        }
+        self.grid.build(&self.x, &self.h, cutoff, ext);
         if self.grid.is_sorted() {
             return;
         }
@@ -1263,7 +1266,7 @@ impl<V: Vector> Simulation<V> {
         let set = |s: usize, h: &mut [f64]| {
             let mut ext = Extent::EMPTY;
             for (k, (h, &n)) in h.iter_mut().zip(&n[s..]).enumerate() {
-                *h = eta * V::inv_dim_root(n);
+                *h = smoothing_length::<V>(eta, n);
                 ext = ext.add(x[s + k], *h);
             }
             ext
@@ -1284,16 +1287,12 @@ impl<V: Vector> Simulation<V> {
     /// follow from it, and (with `pairs`) the pair pass, in one sweep over the particles: each
     /// particle's pairs run a band or so behind its neighbour sums, once the `Omega` of every
     /// partner is complete, so its list is read back from cache rather than memory (see
-    /// `Chunk`). With `rates` (and `pairs`), a pipelined sweep also takes each particle's rates
-    /// as its pair sums complete, with the second kick of `Some(half)`, and returns the checks
-    /// and reductions (else the caller's pass takes them). Returns the number of listed pairs
-    /// (each run once, when `pairs`).
-    fn sweep(
-        &mut self,
-        want_omega: bool,
-        pairs: bool,
-        rates: Option<Option<f64>>,
-    ) -> (u64, Option<Post<V>>) {
+    /// `Chunk`). `rates` is `None` for the sums alone; with `Some(kick)` the pair pass runs
+    /// too, and a pipelined sweep takes each particle's rates as its pair sums complete (with
+    /// the second kick of `Some(half)`) and returns the checks and reductions (else the
+    /// caller's pass takes them). Returns the number of listed pairs (each run once).
+    fn sweep(&mut self, want_omega: bool, rates: Option<Option<f64>>) -> (u64, Option<Post<V>>) {
+        let pairs = rates.is_some();
         let np = self.x.len();
         let par = self.par();
         self.grid.bands(BAND_MIN_PARTICLES, &mut self.bounds);
@@ -1312,7 +1311,7 @@ impl<V: Vector> Simulation<V> {
         self.a.resize(np, V::default());
         self.ndot.resize(np, 0.0);
         self.edot.resize(np, 0.0);
-        let rates = rates.filter(|_| piped && pairs);
+        let rates = rates.filter(|_| piped);
         let chunks = self.chunk_bounds.len().saturating_sub(1);
         if rates.is_some() {
             self.posts
@@ -1572,20 +1571,20 @@ impl<V: Vector> Simulation<V> {
 
     /// Rates at the current state into `a`, `ndot`, `edot`, and the next time step. Inside a
     /// step, `step` gives the `Extent` of the drifted particles (whose `h` is then current)
-    /// and the half step of the second kick, which the pass after the sweep applies.
+    /// and the half step of the second kick, which the sweep (or the pass after it) applies.
     fn evaluate(&mut self, step: Option<(Extent, f64)>) -> Result<(), BlowUp> {
         let ext = match step {
             Some((ext, _)) => ext,
             None => self.update_h(),
         };
         let kick = step.map(|(_, half)| half);
-        self.sort_by_cell(Some(ext));
+        self.sort_by_cell(ext);
         self.assign_roles();
         self.pack()?;
         let grad_h = self.setup.grad_h;
         let par = self.par();
         // Without grad-h every Omega stays 1. A pipelined sweep takes the rates as it goes.
-        let (listed, post) = self.sweep(grad_h, true, Some(kick));
+        let (listed, post) = self.sweep(grad_h, Some(kick));
         let np = self.x.len();
         let post = match post {
             Some(post) => post,
@@ -1718,7 +1717,7 @@ impl<V: Vector> Simulation<V> {
                     n[k] = nh[k] + ndot[i] * half;
                     eh[k] = e[k] + edot[i] * half;
                     e[k] = eh[k] + edot[i] * half;
-                    h[k] = eta * V::inv_dim_root(n[k]);
+                    h[k] = smoothing_length::<V>(eta, n[k]);
                     ext = ext.add(x[k], h[k]);
                 }
                 ext
@@ -1821,7 +1820,7 @@ impl<V: Vector> Simulation<V> {
             s.p[k] = p;
             s.e[k] = self.e[i];
             s.c[k] = eos.c2(rho, p).max(0.0).sqrt();
-            s.h[k] = eta * V::inv_dim_root(self.n[i]);
+            s.h[k] = smoothing_length::<V>(eta, self.n[i]);
             s.mass[k] = self.m[i];
             s.phase[k] = self.phase[i];
             s.boundary[k] = self.boundary[i];

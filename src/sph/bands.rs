@@ -28,6 +28,27 @@ impl<A: Window, B: Window> Window for (A, B) {
     }
 }
 
+/// A struct of per-particle arrays that split together at a particle index (each field a
+/// `Window`): the named windows of a pass, instead of nested pairs.
+macro_rules! window {
+    ($(#[$m:meta])* $vis:vis struct $name:ident<$lt:lifetime, $v:ident> {
+        $($(#[$fm:meta])* $f:ident: $t:ty,)*
+    }) => {
+        $(#[$m])*
+        $vis struct $name<$lt, $v> {
+            $($(#[$fm])* pub $f: $t,)*
+        }
+
+        impl<$lt, $v: Send> $crate::sph::bands::Window for $name<$lt, $v> {
+            fn split(self, at: usize) -> (Self, Self) {
+                $(let $f = $crate::sph::bands::Window::split(self.$f, at);)*
+                ($name { $($f: $f.0,)* }, $name { $($f: $f.1,)* })
+            }
+        }
+    };
+}
+pub(crate) use window;
+
 /// Slabs of `cap` entries per particle (neighbour lists), split at a particle index.
 pub struct Slabs<'a, T> {
     pub cap: usize,

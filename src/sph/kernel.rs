@@ -1,7 +1,9 @@
-//! The Gaussian kernel in `d` dimensions, cut at `r = R h` (`scheme.md`, Kernel):
+//! The Gaussian kernel in `d` dimensions, cut at `r = R h` (`docs/scheme.md`, Kernel):
 //! `W(r, h) = (1 / (sqrt(pi) h))^d exp(-(r/h)^2)`, `F = dW/dr = -2 r / h^2 W`,
 //! `dW/dh = (W / h) (2 (r/h)^2 - d)`. Beyond the cut all three are exactly zero, so a pair
 //! term is the same whichever side's support decides that the pair interacts.
+
+use super::lane::Lane;
 
 /// `2^(j / 64)` for `j = 0..64`, computed at compile time by a Taylor series of
 /// `exp(j ln2 / 64)` (30 terms: exact to the last bit or one off).
@@ -25,25 +27,36 @@ pub(super) const EXP2_TABLE: [f64; 64] = {
 /// `exp(x)` for `x <= 0` (0 below -708), within 1e-15 relative of the exact value:
 /// `x = (64 k + j) ln2 / 64 + r` with `|r| <= ln2 / 128`, a table for `2^(j/64)` and a
 /// degree-5 polynomial for `exp(r)`. Written out (not libm) so the pair loop inlines it with a
-/// short dependency chain; a pure function of `x`, so results stay deterministic.
+/// short dependency chain, in any `Lane`; a pure function of `x`, so results stay
+/// deterministic.
 #[inline(always)]
-pub fn exp_neg(x: f64) -> f64 {
+pub fn exp_neg<L: Lane>(x: L) -> L {
     const LN2_64_HI: f64 = 6.931_471_803_691_238_2e-1 / 64.0;
     const LN2_64_LO: f64 = 1.908_214_929_270_587_7e-10 / 64.0;
     const INV: f64 = 64.0 * std::f64::consts::LOG2_E;
-    // Round to nearest without a libm call: adding 1.5 * 2^52 pushes the fraction out.
+    // Round to nearest without a libm call: adding 1.5 * 2^52 pushes the fraction out, and
+    // leaves `2^51 + k` in the low bits (`Lane::exp2_parts`).
     const SHIFT: f64 = 6_755_399_441_055_744.0;
-    if x < -708.0 {
-        return 0.0;
-    }
-    let kf = (x * INV + SHIFT) - SHIFT;
-    let r = (x - kf * LN2_64_HI) - kf * LN2_64_LO;
-    let k = kf as i64;
-    let (q, j) = (k.div_euclid(64), k.rem_euclid(64) as usize);
+    let c = L::splat;
+    let t = x * c(INV) + c(SHIFT);
+    let kf = t - c(SHIFT);
+    let r = (x - kf * c(LN2_64_HI)) - kf * c(LN2_64_LO);
+    let (scale, tab) = L::exp2_parts(t, &EXP2_TABLE);
     let r2 = r * r;
     // Estrin's scheme: three short chains instead of one long one.
-    let p = (1.0 + r) + r2 * ((0.5 + r * (1.0 / 6.0)) + r2 * ((1.0 / 24.0) + r * (1.0 / 120.0)));
-    f64::from_bits(((q + 1023) as u64) << 52) * (EXP2_TABLE[j] * p)
+    let p = (c(1.0) + r)
+        + r2 * ((c(0.5) + r * c(1.0 / 6.0)) + r2 * (c(1.0 / 24.0) + r * c(1.0 / 120.0)));
+    L::zero_below(x, -708.0, scale * (tab * p))
+}
+
+/// `W` and `h dW/dh` at `r^2` from the constants of `h` (`AtH`'s `sigma`, `inv_h2`) and the
+/// dimension, inside the cut (the caller decides that): `q^2 = r^2 / h^2`,
+/// `W = sigma exp(-q^2)`, `h dW/dh = W (2 q^2 - d)`.
+#[inline(always)]
+pub fn w_h_dwdh<L: Lane>(sigma: L, inv_h2: L, dim: L, r2: L) -> (L, L) {
+    let q2 = r2 * inv_h2;
+    let w = sigma * exp_neg(-q2);
+    (w, w * (L::splat(2.0) * q2 - dim))
 }
 
 /// Quantities of one smoothing length that every pair at that `h` reuses (`repr(C)`: the
@@ -59,6 +72,14 @@ pub struct AtH {
     /// `(R h)^2`: pairs at or beyond it do not interact.
     pub r2_cut: f64,
 }
+
+// The AVX2 neighbour loop gathers `inv_h2`, `sigma` and `r2_cut` as words 1, 2 and 3 of
+// 4-word records.
+const _: () = {
+    use std::mem::{offset_of, size_of};
+    assert!(offset_of!(AtH, inv_h2) == 8 && offset_of!(AtH, sigma) == 16);
+    assert!(offset_of!(AtH, r2_cut) == 24 && size_of::<AtH>() == 32);
+};
 
 /// The Gaussian kernel with its cut-off radius in units of `h`.
 #[derive(Debug, Clone, Copy)]
@@ -164,9 +185,7 @@ impl Gaussian {
         if r2 >= k.r2_cut {
             return (0.0, 0.0);
         }
-        let q2 = r2 * k.inv_h2;
-        let w = k.sigma * exp_neg(-q2);
-        (w, w * (2.0 * q2 - self.dim as f64))
+        w_h_dwdh(k.sigma, k.inv_h2, self.dim as f64, r2)
     }
 
     /// `w_h_dwdh_at(k, 0)`, a particle's own term, to the bit without the exponential:
@@ -309,6 +328,67 @@ mod tests {
                 assert!(v.f <= 0.0);
             }
             assert_eq!(k.all(3.0, 1.0), KernelValues::default());
+        }
+    }
+
+    /// `exp_neg` in both lanes, and near libm's `exp`: arguments from 0 (and -0) to beyond the
+    /// -708 floor, where it gives 0.
+    #[test]
+    fn exp_neg_in_every_lane() {
+        use crate::sph::lane::check_lanes;
+        let draw = |r: &mut crate::sph::lane::check::Rng| {
+            let u = r.unit();
+            [if u < 0.05 {
+                0.0
+            } else if u < 0.1 {
+                -0.0
+            } else if u < 0.15 {
+                -r.range(708.0, 800.0)
+            } else if u < 0.6 {
+                -r.range(0.0, 9.0)
+            } else {
+                -r.range(0.0, 708.0)
+            }]
+        };
+        check_lanes!(
+            "kernel::exp_neg",
+            draw,
+            |x| [exp_neg(x)],
+            reference: |[x]: [f64; 1]| [if x < -708.0 { 0.0 } else { x.exp() }],
+            tol: 1e-15
+        );
+    }
+
+    /// `W` and `h dW/dh` in both lanes at distances from 0 (a particle's own term, and
+    /// particles at one place) to the cut, in 1D and 2D.
+    #[test]
+    fn w_h_dwdh_in_every_lane() {
+        use crate::sph::lane::check_lanes;
+        for dim in [1.0, 2.0] {
+            let draw = |r: &mut crate::sph::lane::check::Rng| {
+                let h = r.scale(1e-4, 1.0);
+                let q = if r.unit() < 0.1 {
+                    0.0
+                } else {
+                    r.range(0.0, 3.0)
+                };
+                let sigma = std::f64::consts::PI.sqrt().recip().powf(dim) / h.powf(dim);
+                [sigma, 1.0 / (h * h), dim, (q * h) * (q * h)]
+            };
+            check_lanes!(
+                "kernel::w_h_dwdh",
+                draw,
+                |sigma, inv_h2, d, r2| {
+                    let (w, dw) = w_h_dwdh(sigma, inv_h2, d, r2);
+                    [w, dw]
+                },
+                reference: |[sigma, inv_h2, d, r2]: [f64; 4]| {
+                    let q2 = r2 * inv_h2;
+                    let w = sigma * (-q2).exp();
+                    [w, w * (2.0 * q2 - d)]
+                },
+                tol: 1e-13
+            );
         }
     }
 }

@@ -1,13 +1,16 @@
 //! The artificial mass flux, a diffusion of the mass density written as a rate of `n`
-//! (`scheme.md`, eq. 5), for approaching pairs:
+//! (`docs/scheme.md`, eq. 5), for approaching pairs:
 //! `D_i = (1 / m_i) sum_j vsig_rho (rho_i - rho_j) / nbar_ij Fbar_ij`
 //! or, with `mass_flux_field = "n"`, `D_i = sum_j vsig_rho (n_i - n_j) / nbar_ij Fbar_ij`.
 //! `vsig_rho = alpha_rho cbar_ij - beta_rho w_ij`. With `mass_flux_in_energy` the energy
 //! equation gains `P_i / (m_i n_i^2) D_i` (Gibbs' relation applied to the flux).
 
-/// The pair's share of the sum (before the `1 / m_i` of the `rho` form).
+use super::lane::Lane;
+
+/// The pair's share of the sum (before the `1 / m_i` of the `rho` form); `j`'s share is its
+/// negative.
 #[inline(always)]
-pub fn pair_term(vsig: f64, q_i: f64, q_j: f64, nbar: f64, fbar: f64) -> f64 {
+pub fn pair_term<L: Lane>(vsig: L, q_i: L, q_j: L, nbar: L, fbar: L) -> L {
     vsig * (q_i - q_j) / nbar * fbar
 }
 
@@ -15,4 +18,31 @@ pub fn pair_term(vsig: f64, q_i: f64, q_j: f64, nbar: f64, fbar: f64) -> f64 {
 #[inline(always)]
 pub fn energy_rate(p_i: f64, m_i: f64, n_i: f64, d_i: f64) -> f64 {
     p_i / (m_i * n_i * n_i) * d_i
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sph::lane::check_lanes;
+
+    /// Density jumps up to 1000 (a liquid beside a gas), `F` at both sides' smoothing lengths.
+    #[test]
+    fn pair_term_in_every_lane() {
+        let draw = |r: &mut crate::sph::lane::check::Rng| {
+            [
+                r.range(-20.0, 200.0),
+                r.scale(1e-3, 1e3),
+                r.scale(1e-3, 1e3),
+                r.scale(1.0, 1e6),
+                -r.scale(1e-2, 1e6),
+            ]
+        };
+        check_lanes!(
+            "mass_flux::pair_term",
+            draw,
+            |vsig, q_i, q_j, nbar, fbar| [pair_term(vsig, q_i, q_j, nbar, fbar)],
+            reference: |[v, qi, qj, nbar, fbar]: [f64; 5]| [v * fbar * (qi - qj) / nbar],
+            tol: 1e-12
+        );
+    }
 }

@@ -1,35 +1,56 @@
-//! The pair pass's kernel: every term of the scheme for one pair, added to both particles, and
-//! its AVX2 twin for 2D (built for each vector `simd::Level`), which takes four pairs at a time
-//! with the scalar code's operations in the scalar code's order (no fused multiply-add; sums
-//! taken lane by lane in list order), so both give the same bits. Terms whose coefficients are
-//! zero are skipped in both.
+//! The pair pass's kernel: every term of the scheme for a pair, written once over `Lane`s
+//! (`PairKernel::terms`) and added to both particles, one pair at a time (`f64` lanes) or, in
+//! 2D at a vector `simd::Level`, four (`F64x4` lanes; sums taken lane by lane in list order),
+//! so both give the same bits. Terms whose coefficients are zero are skipped in both.
 
 use glam::DVec2;
 
 use super::dim::Vector;
+use super::lane::{Lane, Point};
 use super::params::{MassFluxField, SchemeParams};
 use super::simd::Level;
 use super::{conductivity, density_rate, mass_flux, pressure, signal, viscosity};
 
-/// What the pair loop needs of a particle, packed so two cache lines hold it (`repr(C)`: the
-/// AVX2 loop gathers fields by offset).
+/// What the pair terms read of a particle, in lanes `L` with vectors `P`: a particle's record
+/// (`Packed`), or one particle's fields in every lane of a vector loop.
 #[derive(Debug, Clone, Copy, Default)]
 #[repr(C)]
-pub struct Packed<V> {
-    pub x: V,
-    pub v: V,
+pub struct Record<L, P> {
+    pub x: P,
+    pub v: P,
     /// `1 / h^2` (`AtH::inv_h2`).
-    pub inv_h2: f64,
-    pub n: f64,
-    pub rho: f64,
-    pub m: f64,
-    pub c: f64,
-    pub e: f64,
-    pub p: f64,
+    pub inv_h2: L,
+    pub n: L,
+    pub rho: L,
+    pub m: L,
+    pub c: L,
+    pub e: L,
+    pub p: L,
     /// `P / (Omega n^2)`.
-    pub p_term: f64,
+    pub p_term: L,
     pub phase: u8,
 }
+
+/// What the pair loop needs of a particle, packed so two cache lines hold it (`repr(C)`: the
+/// AVX2 loop gathers fields by offset).
+pub type Packed<V> = Record<f64, V>;
+
+// The AVX2 pair loop gathers `Packed<DVec2>` fields by their offsets in 8-byte words (`x.y`
+// and `v.y` one word after `x.x` and `v.x`), and reads and writes `Acc<DVec2>` as two vectors
+// of four: `[force.x force.y visc.x visc.y]`, `[div flux heat vsig_max]`.
+const _: () = {
+    use std::mem::{align_of, offset_of, size_of};
+    assert!(offset_of!(DVec2, x) == 0 && offset_of!(DVec2, y) == 8 && size_of::<DVec2>() == 16);
+    assert!(offset_of!(Packed<DVec2>, x) == 0 && offset_of!(Packed<DVec2>, v) == 16);
+    assert!(
+        offset_of!(Packed<DVec2>, inv_h2) % 8 == 0 && offset_of!(Packed<DVec2>, p_term) % 8 == 0
+    );
+    assert!(offset_of!(Packed<DVec2>, p_term) + 8 <= 128 && size_of::<Packed<DVec2>>() % 8 == 0);
+    assert!(offset_of!(Acc<DVec2>, force) == 0 && offset_of!(Acc<DVec2>, visc) == 16);
+    assert!(offset_of!(Acc<DVec2>, div) == 32 && offset_of!(Acc<DVec2>, flux) == 40);
+    assert!(offset_of!(Acc<DVec2>, heat) == 48 && offset_of!(Acc<DVec2>, vsig_max) == 56);
+    assert!(size_of::<Acc<DVec2>>() == 64 && align_of::<Acc<DVec2>>() == 64);
+};
 
 /// Sums of one particle's pair terms, filled from both sides of each pair: one cache line in
 /// 2D (`align(64)`), which the AVX2 loop reads and writes as two vectors.
@@ -99,6 +120,70 @@ pub struct PairKernel {
     flux_across: bool,
 }
 
+/// A scalar field of `Record` that a pair term reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Field {
+    InvH2,
+    N,
+    Rho,
+    M,
+    C,
+    E,
+    PTerm,
+}
+
+/// One side of a pair as the terms read it, in lanes `L` with vectors `P`: each field taken
+/// where a term needs it (the vector loop gathers a partner's field only then).
+pub trait Side<L: Lane, P: Point<L>> {
+    fn get(&self, f: Field) -> L;
+    /// The position (`false`) or velocity (`true`).
+    fn vector(&self, velocity: bool) -> P;
+}
+
+impl<L: Lane, P: Point<L>> Side<L, P> for Record<L, P> {
+    #[inline(always)]
+    fn get(&self, f: Field) -> L {
+        match f {
+            Field::InvH2 => self.inv_h2,
+            Field::N => self.n,
+            Field::Rho => self.rho,
+            Field::M => self.m,
+            Field::C => self.c,
+            Field::E => self.e,
+            Field::PTerm => self.p_term,
+        }
+    }
+    #[inline(always)]
+    fn vector(&self, velocity: bool) -> P {
+        if velocity { self.v } else { self.x }
+    }
+}
+
+/// What a pair (or each lane's pair) adds to its two particles' sums.
+#[derive(Debug, Clone, Copy)]
+pub struct Shares<L, P> {
+    /// `i`'s and `j`'s terms of the divergence (eq. 2).
+    pub div_i: L,
+    pub div_j: L,
+    /// The pressure force on `i` (eq. 3, times `m_i`); `j` takes its negative.
+    pub force: P,
+    /// The time-step signal speed.
+    pub vsig: L,
+    /// The dissipation, where some pair approaches (eqs. 5 to 7).
+    pub dissipation: Option<Dissipation<L, P>>,
+}
+
+/// The dissipation of a pair, each term where it is on.
+#[derive(Debug, Clone, Copy)]
+pub struct Dissipation<L, P> {
+    /// The mass flux: `i`'s share; `j` takes its negative.
+    pub flux: Option<L>,
+    /// The viscous accelerations: `i`'s, and the one `j` takes away.
+    pub visc: Option<(P, P)>,
+    /// Viscous heating and conduction together: `i`'s and `j`'s.
+    pub heat: Option<(L, L)>,
+}
+
 impl PairKernel {
     pub fn new(p: &SchemeParams, flux_across: bool) -> PairKernel {
         PairKernel {
@@ -111,6 +196,119 @@ impl PairKernel {
         }
     }
 
+    /// Every term of the scheme for the pair `(i, j)`, given the kernel values at both
+    /// smoothing lengths, in any lanes: the scalar loop's one pair and the vector loop's four
+    /// run this same code. `same_phase` is asked for only when the mass flux stays within a
+    /// phase. The dissipation acts where pairs approach (`w < 0`, the sign of `s`) alone: in
+    /// the other lanes its terms are `+0`, which changes no sum.
+    #[inline(always)]
+    pub fn terms<L: Lane, P: Point<L>>(
+        &self,
+        i: &impl Side<L, P>,
+        j: &impl Side<L, P>,
+        (w_i, w_j): (L, L),
+        same_phase: impl FnOnce() -> L::Mask,
+    ) -> Shares<L, P> {
+        use Field::*;
+        let c = L::splat;
+        let dx = i.vector(false) - j.vector(false);
+        // F = dW/dr = -2 r / h^2 W, from the W the neighbour pass computed: `F xhat = G dx`
+        // with `G = F / r`, and `w F = s G` with `s = (v_i - v_j) . dx = w r`, so the terms
+        // every pair takes need neither `r` nor `1 / r`.
+        let g_i = c(-2.0) * i.get(InvH2) * w_i;
+        let g_j = c(-2.0) * j.get(InvH2) * w_j;
+        // s (and w) are symmetric: both the velocity difference and the separation flip.
+        let s = (i.vector(true) - j.vector(true)).dot(dx);
+        let force = dx * pressure::force_term(i.get(PTerm), g_i, j.get(PTerm), g_j);
+        let approach = s.lt(c(0.0));
+        let mut w = c(0.0);
+        let mut dissipation = None;
+        if L::any(approach) {
+            // `r`, `1 / r` and `w` where the pair approaches, 0 elsewhere (an `r` never
+            // divided by).
+            let r = dx.dot(dx).masked(approach).sqrt();
+            let inv_r = (c(1.0) / r).masked(approach);
+            w = s * inv_r;
+            dissipation = Some(self.dissipation(
+                i,
+                j,
+                (g_i * r, g_j * r),
+                dx * inv_r,
+                w,
+                approach,
+                same_phase,
+            ));
+        }
+        Shares {
+            div_i: density_rate::divergence_term(s, g_i),
+            div_j: density_rate::divergence_term(s, g_j),
+            force,
+            vsig: signal::timestep_signal(i.get(C), j.get(C), w),
+            dissipation,
+        }
+    }
+
+    /// The dissipation terms of approaching pairs, from `F` at both smoothing lengths, the unit
+    /// separation `xhat` and `w` (0 in the lanes whose pairs do not approach).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn dissipation<L: Lane, P: Point<L>>(
+        &self,
+        i: &impl Side<L, P>,
+        j: &impl Side<L, P>,
+        (f_i, f_j): (L, L),
+        xhat: P,
+        w: L,
+        approach: L::Mask,
+        same_phase: impl FnOnce() -> L::Mask,
+    ) -> Dissipation<L, P> {
+        use Field::*;
+        let (c, pr) = (L::splat, &self.p);
+        let fbar = signal::mean(f_i, f_j);
+        let cbar = signal::mean(i.get(C), j.get(C));
+        let mut flux = None;
+        if self.flux_on {
+            let on = if self.flux_across {
+                approach
+            } else {
+                L::both(approach, same_phase())
+            };
+            if L::any(on) {
+                let vs = signal::vsig(c(pr.alpha_rho), c(pr.beta_rho), cbar, w);
+                let nbar = signal::mean(i.get(N), j.get(N));
+                let t = if self.flux_rho {
+                    mass_flux::pair_term(vs, i.get(Rho), j.get(Rho), nbar, fbar)
+                } else {
+                    mass_flux::pair_term(vs, i.get(N), j.get(N), nbar, fbar)
+                };
+                flux = Some(t.masked(on));
+            }
+        }
+        let (mut visc, mut heat) = (None, None);
+        if self.visc_on || self.cond_on {
+            let rhobar = signal::mean(i.get(Rho), j.get(Rho));
+            let (m_i, m_j) = (i.get(M), j.get(M));
+            let (mut heat_i, mut heat_j) = (c(0.0), c(0.0));
+            if self.visc_on {
+                let vs = signal::vsig(c(pr.alpha_v), c(pr.beta_v), cbar, w);
+                let factor = viscosity::pair_factor(vs, w, rhobar, fbar).masked(approach);
+                let (k_i, q_i) = viscosity::pair_terms(m_j, factor, w);
+                let (k_j, q_j) = viscosity::pair_terms(m_i, factor, w);
+                visc = Some((xhat * k_i, xhat * k_j));
+                (heat_i, heat_j) = (q_i, q_j);
+            }
+            if self.cond_on {
+                let vs = signal::vsig(c(pr.alpha_e), c(pr.beta_e), cbar, w);
+                let factor = conductivity::pair_factor(vs, i.get(E), j.get(E), rhobar, fbar)
+                    .masked(approach);
+                let (k_i, k_j) = conductivity::pair_shares(m_i, m_j, factor);
+                (heat_i, heat_j) = (heat_i + k_i, heat_j + k_j);
+            }
+            heat = Some((heat_i, heat_j));
+        }
+        Dissipation { flux, visc, heat }
+    }
+
     /// One pair `(i, j)` with its kernel values at both smoothing lengths: `i`'s share into
     /// `sum`, `j`'s into `o`.
     #[inline(always)]
@@ -118,71 +316,31 @@ impl PairKernel {
         &self,
         pi: &Packed<V>,
         pj: &Packed<V>,
-        w_i: f64,
-        w_j: f64,
+        w: (f64, f64),
         sum: &mut Acc<V>,
         o: &mut Acc<V>,
     ) {
-        let params = &self.p;
-        let dx = pi.x - pj.x;
-        // F = dW/dr = -2 r / h^2 W, from the W the neighbour pass computed: `F xhat = G dx`
-        // with `G = F / r`, and `w F = s G` with `s = (v_i - v_j) . dx = w r`, so the terms
-        // every pair takes need neither `r` nor `1 / r`.
-        let g_i = -2.0 * pi.inv_h2 * w_i;
-        let g_j = -2.0 * pj.inv_h2 * w_j;
-        // s (and w) are symmetric: both the velocity difference and the separation flip.
-        let s = (pi.v - pj.v).dot(dx);
-        sum.div += density_rate::divergence_term(s, g_i);
-        o.div += density_rate::divergence_term(s, g_j);
-        let fp = dx * pressure::force_term(pi.p_term, g_i, pj.p_term, g_j);
-        sum.force += fp;
-        o.force -= fp;
-        // The dissipation acts on approaching pairs (w < 0, the sign of s) alone.
-        let mut w = 0.0;
-        if s < 0.0 {
-            let r = dx.norm2().sqrt();
-            let inv_r = 1.0 / r;
-            let xhat = dx * inv_r;
-            w = s * inv_r;
-            let (f_i, f_j) = (g_i * r, g_j * r);
-            let fbar = 0.5 * (f_i + f_j);
-            let cbar = 0.5 * (pi.c + pj.c);
-            if self.flux_on && (self.flux_across || pi.phase == pj.phase) {
-                let vs = signal::vsig(params.alpha_rho, params.beta_rho, cbar, w);
-                let nbar = 0.5 * (pi.n + pj.n);
-                let t = if self.flux_rho {
-                    mass_flux::pair_term(vs, pi.rho, pj.rho, nbar, fbar)
-                } else {
-                    mass_flux::pair_term(vs, pi.n, pj.n, nbar, fbar)
-                };
+        let sh = self.terms(pi, pj, w, || pi.phase == pj.phase);
+        sum.div += sh.div_i;
+        o.div += sh.div_j;
+        sum.force += sh.force;
+        o.force -= sh.force;
+        if let Some(d) = sh.dissipation {
+            if let Some(t) = d.flux {
                 sum.flux += t;
                 o.flux -= t;
             }
-            if self.visc_on || self.cond_on {
-                let rhobar = 0.5 * (pi.rho + pj.rho);
-                let (mut heat_i, mut heat_j) = (0.0, 0.0);
-                if self.visc_on {
-                    let vs = signal::vsig(params.alpha_v, params.beta_v, cbar, w);
-                    let factor = viscosity::pair_factor(vs, w, rhobar, fbar);
-                    let (k_i, q_i) = viscosity::pair_terms(pj.m, factor, w);
-                    let (k_j, q_j) = viscosity::pair_terms(pi.m, factor, w);
-                    sum.visc += xhat * k_i;
-                    o.visc -= xhat * k_j;
-                    (heat_i, heat_j) = (q_i, q_j);
-                }
-                if self.cond_on {
-                    let vs = signal::vsig(params.alpha_e, params.beta_e, cbar, w);
-                    let factor = conductivity::pair_factor(vs, pi.e, pj.e, rhobar, fbar);
-                    heat_i += pj.m * factor;
-                    heat_j += -(pi.m * factor);
-                }
-                sum.heat += heat_i;
-                o.heat += heat_j;
+            if let Some((a_i, a_j)) = d.visc {
+                sum.visc += a_i;
+                o.visc -= a_j;
+            }
+            if let Some((q_i, q_j)) = d.heat {
+                sum.heat += q_i;
+                o.heat += q_j;
             }
         }
-        let vs = signal::timestep_signal(pi.c, pj.c, w);
-        sum.vsig_max = sum.vsig_max.max(vs);
-        o.vsig_max = o.vsig_max.max(vs);
+        sum.vsig_max = sum.vsig_max.max(sh.vsig);
+        o.vsig_max = o.vsig_max.max(sh.vsig);
     }
 
     /// The listed pairs of particle `i`: the partners' shares into `acc[j - base]`, `i`'s
@@ -194,47 +352,51 @@ impl PairKernel {
         packed: &[Packed<V>],
         i: usize,
         list: List,
-        (acc, base): (&mut [Acc<V>], usize),
+        acc: Window<'_, Acc<V>>,
         level: Level,
     ) -> Acc<V> {
-        let List {
-            j: js,
-            w_i: wis,
-            w_j: wjs,
-        } = list;
         let mut sum = Acc::<V>::default();
-        let pi = packed[i - base];
+        let pi = packed[i - acc.base];
         let mut k = 0;
         #[cfg(target_arch = "x86_64")]
         if level > Level::Scalar
-            && js.len() >= 4
-            && let (Some(p2), Some(a2)) = (as_2d(packed), as_2d_mut(acc))
+            && list.j.len() >= 4
+            && let (Some(p2), Some(a2)) = (as_2d(packed), as_2d_mut(&mut *acc.data))
         {
             let mut sum2 = Acc::<DVec2>::default();
-            let list2 = (a2, base);
+            let acc2 = Window {
+                data: a2,
+                base: acc.base,
+            };
             // SAFETY: the level's features were detected at run time (`Level::supported`);
             // every `j - base` listed indexes `packed` and `acc` (the band window), checked
             // in `run4`.
             k = unsafe {
-                super::simd::on_level!(level, |m| m::run4(self, p2, i, list, list2, &mut sum2))
+                super::simd::on_level!(level, |m| m::run4(self, p2, i, list, acc2, &mut sum2))
             };
             sum = from_2d(sum2);
         }
         let _ = level;
-        while k < js.len() {
-            let j = js[k] as usize;
+        let base = acc.base;
+        while k < list.j.len() {
+            let j = list.j[k] as usize;
             self.one(
                 &pi,
                 &packed[j - base],
-                wis[k],
-                wjs[k],
+                (list.w_i[k], list.w_j[k]),
                 &mut sum,
-                &mut acc[j - base],
+                &mut acc.data[j - base],
             );
             k += 1;
         }
         sum
     }
+}
+
+/// A slice of per-particle records that starts at particle `base`.
+pub struct Window<'a, T> {
+    pub data: &'a mut [T],
+    pub base: usize,
 }
 
 /// `Packed<V>` as `Packed<DVec2>` when `V` is `DVec2`.
@@ -278,12 +440,14 @@ fn from_2d<V: Vector>(a: Acc<DVec2>) -> Acc<V> {
 macro_rules! x86_kernels {
     ($features:literal) => {
         use super::*;
+        use crate::sph::lane::{F64x4, V2x4};
         use std::arch::x86_64::*;
         use std::mem::offset_of;
 
         /// Rows of the 4 x 4 matrix with columns `a, b, c, d`: row `l` is `[a_l, b_l, c_l, d_l]`.
         #[inline(always)]
-        fn transpose(a: __m256d, b: __m256d, c: __m256d, d: __m256d) -> [__m256d; 4] {
+        fn transpose(a: F64x4, b: F64x4, c: F64x4, d: F64x4) -> [__m256d; 4] {
+            let (a, b, c, d) = (a.0, b.0, c.0, d.0);
             // SAFETY: register shuffles only (AVX, implied by the callers' AVX2).
             unsafe {
                 let t0 = _mm256_unpacklo_pd(a, b); // a0 b0 | a2 b2
@@ -299,6 +463,88 @@ macro_rules! x86_kernels {
             }
         }
 
+        /// The partners of four pairs: their `Packed<DVec2>` fields gathered when a term
+        /// reads them.
+        struct Gathered {
+            fields: *const f64,
+            /// The four records' offsets in words.
+            idx: __m256i,
+        }
+
+        impl Gathered {
+            /// The word at `offset` bytes into each record.
+            #[inline(always)]
+            fn at(&self, offset: usize) -> F64x4 {
+                // SAFETY: `idx` holds the words where records checked to lie in `packed` start
+                // (`run4`), and `offset` lies inside a record.
+                F64x4(unsafe { _mm256_i64gather_pd::<8>(self.fields.add(offset / 8), self.idx) })
+            }
+        }
+
+        impl Side<F64x4, V2x4> for Gathered {
+            #[inline(always)]
+            fn get(&self, f: Field) -> F64x4 {
+                self.at(match f {
+                    Field::InvH2 => offset_of!(Packed<DVec2>, inv_h2),
+                    Field::N => offset_of!(Packed<DVec2>, n),
+                    Field::Rho => offset_of!(Packed<DVec2>, rho),
+                    Field::M => offset_of!(Packed<DVec2>, m),
+                    Field::C => offset_of!(Packed<DVec2>, c),
+                    Field::E => offset_of!(Packed<DVec2>, e),
+                    Field::PTerm => offset_of!(Packed<DVec2>, p_term),
+                })
+            }
+            #[inline(always)]
+            fn vector(&self, velocity: bool) -> V2x4 {
+                let o = if velocity {
+                    offset_of!(Packed<DVec2>, v)
+                } else {
+                    offset_of!(Packed<DVec2>, x)
+                };
+                V2x4 {
+                    x: self.at(o),
+                    y: self.at(o + 8),
+                }
+            }
+        }
+
+        /// Particle `i`'s record in every lane.
+        #[inline(always)]
+        fn splat(p: &Packed<DVec2>) -> Record<F64x4, V2x4> {
+            let s = F64x4::splat;
+            let v2 = |v: DVec2| V2x4 {
+                x: s(v.x),
+                y: s(v.y),
+            };
+            Record {
+                x: v2(p.x),
+                v: v2(p.v),
+                inv_h2: s(p.inv_h2),
+                n: s(p.n),
+                rho: s(p.rho),
+                m: s(p.m),
+                c: s(p.c),
+                e: s(p.e),
+                p: s(p.p),
+                p_term: s(p.p_term),
+                phase: p.phase,
+            }
+        }
+
+        /// The lanes of four pairs whose partners share `i`'s phase.
+        #[inline(always)]
+        fn same_phase(packed: &[Packed<DVec2>], js: &[u32], base: usize, phase: u8) -> F64x4 {
+            let same = |l: usize| {
+                let j = js[l] as usize;
+                if packed[j - base].phase == phase {
+                    f64::from_bits(u64::MAX)
+                } else {
+                    0.0
+                }
+            };
+            F64x4::from_array([same(0), same(1), same(2), same(3)])
+        }
+
         /// `PairKernel::one` for the pairs `0..` of `js`, four at a time while four remain;
         /// returns the first pair left.
         #[target_feature(enable = $features)]
@@ -311,204 +557,78 @@ macro_rules! x86_kernels {
                 w_i: wis,
                 w_j: wjs,
             }: List,
-            (acc, base): (&mut [Acc<DVec2>], usize),
+            Window { data: acc, base }: Window<'_, Acc<DVec2>>,
             sum: &mut Acc<DVec2>,
         ) -> usize {
-            let pr = &kern.p;
-            let pi = packed[i - base];
-            let stride = (size_of::<Packed<DVec2>>() / 8) as i32;
-            let fields = packed.as_ptr() as *const f64;
-            let off = |o: usize| o / 8;
-            let (ox, ov, ok) = (
-                off(offset_of!(Packed<DVec2>, x)),
-                off(offset_of!(Packed<DVec2>, v)),
-                off(offset_of!(Packed<DVec2>, inv_h2)),
+            let pi = splat(&packed[i - base]);
+            let stride = (size_of::<Packed<DVec2>>() / 8) as i64;
+            let groups = js.len() / 4 * 4;
+            // Every listed partner inside the window: its least and largest (a reduction
+            // the compiler vectorises) bound them all.
+            let (mut lo, mut hi) = (u32::MAX, 0);
+            for &j in &js[..groups] {
+                (lo, hi) = (lo.min(j), hi.max(j));
+            }
+            assert!(
+                groups == 0
+                    || (lo as usize >= base && hi as usize - base < packed.len().min(acc.len()))
             );
-            let (on, orho, om, oc, oe, opt) = (
-                off(offset_of!(Packed<DVec2>, n)),
-                off(offset_of!(Packed<DVec2>, rho)),
-                off(offset_of!(Packed<DVec2>, m)),
-                off(offset_of!(Packed<DVec2>, c)),
-                off(offset_of!(Packed<DVec2>, e)),
-                off(offset_of!(Packed<DVec2>, p_term)),
-            );
-            let mut k = 0;
-            // SAFETY: every gather reads a field of `packed[j - base]` for a `j` checked against
-            // `base + packed.len()` below; the loads read `wis`/`wjs[k..k + 4]` with `k + 4 <= len`.
+            // The records of the pairs two groups ahead are fetched while this one runs
+            // (gathers from records a few rows of particles apart wait on the caches): a
+            // `k + AHEAD < groups` group's entries are below `groups`, all checked above.
+            const AHEAD: usize = 8;
+            let acc_at = acc.as_ptr();
+            // SAFETY: every gather reads a field of `packed[j - base]` for a `j` checked
+            // against the window above; the loads read `js`, `wis`, `wjs[k..k + 4]` with
+            // `k + 4 <= groups <= len`; the stores write `acc[j - base]`, checked likewise.
             unsafe {
-                let set = _mm256_set1_pd;
-                let (half, neg2, three, zero) =
-                    (set(0.5), set(-2.0), set(3.0), _mm256_setzero_pd());
-                let (xi, yi, vxi, vyi) = (set(pi.x.x), set(pi.x.y), set(pi.v.x), set(pi.v.y));
-                let (inv_i, pti, ci, ni, rhoi, mi, ei) = (
-                    set(pi.inv_h2),
-                    set(pi.p_term),
-                    set(pi.c),
-                    set(pi.n),
-                    set(pi.rho),
-                    set(pi.m),
-                    set(pi.e),
-                );
                 // i's running sums of [force.x force.y visc.x visc.y] and [div flux heat vsig_max].
                 let sp = sum as *mut Acc<DVec2> as *mut f64;
                 let mut sum_a = _mm256_loadu_pd(sp);
                 let mut sum_b = _mm256_loadu_pd(sp.add(4));
-                let groups = js.len() / 4 * 4;
-                // Every listed partner inside the window: its least and largest (a reduction
-                // the compiler vectorises) bound them all.
-                let (mut lo, mut hi) = (u32::MAX, 0);
-                for &j in &js[..groups] {
-                    (lo, hi) = (lo.min(j), hi.max(j));
-                }
-                assert!(
-                    groups == 0
-                        || (lo as usize >= base
-                            && hi as usize - base < packed.len().min(acc.len()))
-                );
-                let index = |k: usize| {
+                let mut k = 0;
+                while k < groups {
+                    if k + AHEAD < groups {
+                        for l in 0..4 {
+                            let j = *js.get_unchecked(k + AHEAD + l) as usize;
+                            prefetch(packed, acc_at, j - base);
+                        }
+                    }
                     let jv = _mm_loadu_si128(js.as_ptr().add(k) as *const __m128i);
                     let local = _mm256_sub_epi64(
                         _mm256_cvtepu32_epi64(jv),
                         _mm256_set1_epi64x(base as i64),
                     );
-                    _mm256_mul_epu32(local, _mm256_set1_epi64x(stride as i64))
-                };
-                // -2 / h_i^2, as the scalar code's `-2.0 * inv_h2` before its product with W.
-                let g_i_of = _mm256_mul_pd(neg2, inv_i);
-                // The records of the pairs two groups ahead are fetched while this one runs
-                // (gathers from records a few rows of particles apart wait on the caches):
-                // a `k + AHEAD < groups` group's entries are below `groups`, all checked above.
-                const AHEAD: usize = 8;
-                let acc_at = acc.as_ptr();
-                let fetch = |k: usize| {
-                    for l in 0..4 {
-                        prefetch(packed, acc_at, *js.get_unchecked(k + l) as usize - base);
-                    }
-                };
-                while k < groups {
-                    if k + AHEAD < groups {
-                        fetch(k + AHEAD);
-                    }
-                    let idx = index(k);
-                    let g = |o: usize| _mm256_i64gather_pd::<8>(fields.add(o), idx);
-                    let dx = _mm256_sub_pd(xi, g(ox));
-                    let dy = _mm256_sub_pd(yi, g(ox + 1));
-                    let (vxj, vyj) = (g(ov), g(ov + 1));
-                    let (inv_j, ptj, cj) = (g(ok), g(opt), g(oc));
-                    let w_i = _mm256_loadu_pd(wis.as_ptr().add(k));
-                    let w_j = _mm256_loadu_pd(wjs.as_ptr().add(k));
-                    let g_i = _mm256_mul_pd(g_i_of, w_i);
-                    let g_j = _mm256_mul_pd(_mm256_mul_pd(neg2, inv_j), w_j);
-                    let s = _mm256_add_pd(
-                        _mm256_mul_pd(_mm256_sub_pd(vxi, vxj), dx),
-                        _mm256_mul_pd(_mm256_sub_pd(vyi, vyj), dy),
+                    let pj = Gathered {
+                        fields: packed.as_ptr() as *const f64,
+                        idx: _mm256_mul_epu32(local, _mm256_set1_epi64x(stride)),
+                    };
+                    let w = (
+                        F64x4(_mm256_loadu_pd(wis.as_ptr().add(k))),
+                        F64x4(_mm256_loadu_pd(wjs.as_ptr().add(k))),
                     );
-                    let div_i = _mm256_mul_pd(s, g_i);
-                    let div_j = _mm256_mul_pd(s, g_j);
-                    // -(a + b), the sign flipped exactly as the scalar negation does.
-                    let fterm = _mm256_xor_pd(
-                        set(-0.0),
-                        _mm256_add_pd(_mm256_mul_pd(pti, g_i), _mm256_mul_pd(ptj, g_j)),
-                    );
-                    let fx = _mm256_mul_pd(dx, fterm);
-                    let fy = _mm256_mul_pd(dy, fterm);
-                    let csum = _mm256_add_pd(ci, cj);
-                    let mut ts = csum;
-                    let negm = _mm256_cmp_pd::<_CMP_LT_OQ>(s, zero);
-                    let any_neg = _mm256_movemask_pd(negm) != 0;
-                    // Dissipation: zero in the lanes with w >= 0 (adding +0 changes no sum).
-                    let mut flux = zero;
-                    let mut visc = [zero; 6];
-                    let mut cond = [zero; 2];
-                    if any_neg {
-                        // r, 1 / r and w where some pair approaches: zero (w = s / r = 0) in the
-                        // lanes that do not, whose r is never divided by.
-                        let r2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
-                        let r = _mm256_sqrt_pd(_mm256_and_pd(negm, r2));
-                        let inv_r = _mm256_and_pd(negm, _mm256_div_pd(set(1.0), r));
-                        let (hx, hy) = (_mm256_mul_pd(dx, inv_r), _mm256_mul_pd(dy, inv_r));
-                        let w = _mm256_mul_pd(s, inv_r);
-                        ts = _mm256_sub_pd(csum, _mm256_mul_pd(three, _mm256_min_pd(w, zero)));
-                        let (f_i, f_j) = (_mm256_mul_pd(g_i, r), _mm256_mul_pd(g_j, r));
-                        let fbar = _mm256_mul_pd(half, _mm256_add_pd(f_i, f_j));
-                        let cbar = _mm256_mul_pd(half, csum);
-                        let vsig = |a: f64, b: f64| {
-                            _mm256_sub_pd(_mm256_mul_pd(set(a), cbar), _mm256_mul_pd(set(b), w))
-                        };
-                        if kern.flux_on {
-                            let mut mask = negm;
-                            if !kern.flux_across {
-                                let same: [f64; 4] = std::array::from_fn(|l| {
-                                    let j = js[k + l] as usize;
-                                    if packed[j - base].phase == pi.phase {
-                                        f64::from_bits(u64::MAX)
-                                    } else {
-                                        0.0
-                                    }
-                                });
-                                mask = _mm256_and_pd(mask, _mm256_loadu_pd(same.as_ptr()));
-                            }
-                            let vs = vsig(pr.alpha_rho, pr.beta_rho);
-                            let nbar = _mm256_mul_pd(half, _mm256_add_pd(ni, g(on)));
-                            let (qi, qj) = if kern.flux_rho {
-                                (rhoi, g(orho))
-                            } else {
-                                (ni, g(on))
-                            };
-                            let t = _mm256_mul_pd(
-                                _mm256_div_pd(_mm256_mul_pd(vs, _mm256_sub_pd(qi, qj)), nbar),
-                                fbar,
-                            );
-                            flux = _mm256_and_pd(mask, t);
-                        }
-                        if kern.visc_on || kern.cond_on {
-                            let mj = g(om);
-                            let rhobar = _mm256_mul_pd(half, _mm256_add_pd(rhoi, g(orho)));
-                            if kern.visc_on {
-                                let vs = vsig(pr.alpha_v, pr.beta_v);
-                                let factor = _mm256_mul_pd(
-                                    _mm256_div_pd(_mm256_mul_pd(vs, w), rhobar),
-                                    fbar,
-                                );
-                                let kk = |m: __m256d| _mm256_and_pd(negm, _mm256_mul_pd(m, factor));
-                                let (k_i, k_j) = (kk(mj), kk(mi));
-                                let q = |k: __m256d| _mm256_mul_pd(_mm256_mul_pd(set(-0.5), k), w);
-                                visc = [
-                                    _mm256_mul_pd(hx, k_i),
-                                    _mm256_mul_pd(hy, k_i),
-                                    _mm256_mul_pd(hx, k_j),
-                                    _mm256_mul_pd(hy, k_j),
-                                    q(k_i),
-                                    q(k_j),
-                                ];
-                            }
-                            if kern.cond_on {
-                                let vs = vsig(pr.alpha_e, pr.beta_e);
-                                let factor = _mm256_mul_pd(
-                                    _mm256_div_pd(
-                                        _mm256_mul_pd(vs, _mm256_sub_pd(ei, g(oe))),
-                                        rhobar,
-                                    ),
-                                    fbar,
-                                );
-                                let cc = |m: __m256d| _mm256_and_pd(negm, _mm256_mul_pd(m, factor));
-                                cond = [cc(mj), _mm256_xor_pd(set(-0.0), cc(mi))];
-                            }
-                        }
-                    }
+                    let sh =
+                        kern.terms(&pi, &pj, w, || same_phase(packed, &js[k..], base, pi.phase));
+                    let zero = F64x4::splat(0.0);
+                    let v0 = V2x4 { x: zero, y: zero };
+                    let (flux, (a_i, a_j), (q_i, q_j)) = match sh.dissipation {
+                        Some(d) => (
+                            d.flux.unwrap_or(zero),
+                            d.visc.unwrap_or((v0, v0)),
+                            d.heat.unwrap_or((zero, zero)),
+                        ),
+                        None => (zero, (v0, v0), (zero, zero)),
+                    };
                     // Per pair (row l of the transposes), the fields in `Acc` order: i's share
                     // added to the running sums, j's (its subtractions as additions of negated
                     // values, the same in IEEE arithmetic) to the partner's; the last field,
                     // the signal speed, is a maximum (`max_pd(new, old)` keeps `old` if `new`
                     // is not a number, as `f64::max` does).
-                    let neg = |v: __m256d| _mm256_xor_pd(set(-0.0), v);
-                    let heat = |q: __m256d, c: __m256d| {
-                        if kern.cond_on { _mm256_add_pd(q, c) } else { q }
-                    };
-                    let i_a = transpose(fx, fy, visc[0], visc[1]);
-                    let i_b = transpose(div_i, flux, heat(visc[4], cond[0]), ts);
-                    let j_a = transpose(neg(fx), neg(fy), neg(visc[2]), neg(visc[3]));
-                    let j_b = transpose(div_j, neg(flux), heat(visc[5], cond[1]), ts);
+                    let f = sh.force;
+                    let i_a = transpose(f.x, f.y, a_i.x, a_i.y);
+                    let i_b = transpose(sh.div_i, flux, q_i, sh.vsig);
+                    let j_a = transpose(-f.x, -f.y, -a_j.x, -a_j.y);
+                    let j_b = transpose(sh.div_j, -flux, q_j, sh.vsig);
                     let fold = |old: __m256d, new: __m256d| {
                         _mm256_blend_pd::<0b1000>(_mm256_add_pd(old, new), _mm256_max_pd(new, old))
                     };
@@ -525,10 +645,185 @@ macro_rules! x86_kernels {
                 }
                 _mm256_storeu_pd(sp, sum_a);
                 _mm256_storeu_pd(sp.add(4), sum_b);
+                k
             }
-            k
         }
     };
 }
 
 super::simd::per_level!(x86_kernels);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sph::lane::check::{Rng, vector_lanes};
+
+    fn record(r: &mut Rng, phase: u8) -> Packed<DVec2> {
+        // A liquid (phase 1) a thousand times denser than the gas (phase 0).
+        let rho = if phase == 1 {
+            r.range(900.0, 1100.0)
+        } else {
+            r.range(0.5, 2.0)
+        };
+        let m = rho * 1e-4;
+        let n = rho / m;
+        let p = r.range(-1e3, 1e6);
+        Packed {
+            x: DVec2::new(r.range(-0.03, 0.03), r.range(-0.03, 0.03)),
+            v: DVec2::new(r.range(-100.0, 100.0), r.range(-100.0, 100.0)),
+            inv_h2: 1.0 / r.range(0.008, 0.015).powi(2),
+            n,
+            rho,
+            m,
+            c: r.scale(10.0, 2000.0),
+            e: r.scale(1e3, 1e7),
+            p,
+            p_term: p / (r.range(0.8, 1.2) * n * n),
+            phase,
+        }
+    }
+
+    /// The pair loop of a particle and its partners in `F64x4` lanes (both vector levels the
+    /// CPU has) gives the scalar loop's sums bit for bit: random pairs, approaching and
+    /// receding, of each pair of phases, with each option of the scheme; the scalar half
+    /// checks that the pressure and viscous forces conserve momentum to round-off. (The pair
+    /// loop never meets `r = 0`: the neighbour pass lists pairs at `r > 0` only; the kernel's
+    /// tests cover it.)
+    #[test]
+    fn pair_loop_lanes_match_the_scalar_pairs() {
+        let mut r = Rng(42);
+        let base = SchemeParams {
+            alpha_e: 0.5,
+            beta_e: 1.0,
+            ..SchemeParams::default()
+        };
+        let options: Vec<(&str, SchemeParams, bool)> = vec![
+            ("every term, flux of rho across phases", base, true),
+            ("flux within a phase", base, false),
+            (
+                "flux of n",
+                SchemeParams {
+                    mass_flux_field: MassFluxField::N,
+                    ..base
+                },
+                true,
+            ),
+            (
+                "no flux",
+                SchemeParams {
+                    alpha_rho: 0.0,
+                    beta_rho: 0.0,
+                    ..base
+                },
+                true,
+            ),
+            (
+                "no viscosity",
+                SchemeParams {
+                    alpha_v: 0.0,
+                    beta_v: 0.0,
+                    ..base
+                },
+                false,
+            ),
+            (
+                "no conduction",
+                SchemeParams {
+                    alpha_e: 0.0,
+                    beta_e: 0.0,
+                    ..base
+                },
+                true,
+            ),
+            (
+                "pressure alone",
+                SchemeParams {
+                    alpha_rho: 0.0,
+                    beta_rho: 0.0,
+                    alpha_v: 0.0,
+                    beta_v: 0.0,
+                    alpha_e: 0.0,
+                    beta_e: 0.0,
+                    ..base
+                },
+                true,
+            ),
+        ];
+        let vector = vector_lanes("pairs::pair_loop_lanes_match_the_scalar_pairs");
+        for (what, params, across) in options {
+            let kern = PairKernel::new(&params, across);
+            for trial in 0..200 {
+                let partners = 4 + trial % 13;
+                let packed: Vec<Packed<DVec2>> = (0..=partners)
+                    .map(|_| {
+                        let ph = (r.unit() < 0.5) as u8;
+                        record(&mut r, ph)
+                    })
+                    .collect();
+                let js: Vec<u32> = (1..=partners as u32).collect();
+                let w_i: Vec<f64> = js.iter().map(|_| r.scale(1e-3, 3e3)).collect();
+                let w_j: Vec<f64> = js.iter().map(|_| r.scale(1e-3, 3e3)).collect();
+                let list = List {
+                    j: &js,
+                    w_i: &w_i,
+                    w_j: &w_j,
+                };
+                let run = |level: Level| {
+                    let mut acc = vec![Acc::<DVec2>::default(); packed.len()];
+                    let sum = kern.run(
+                        &packed,
+                        0,
+                        list,
+                        Window {
+                            data: &mut acc,
+                            base: 0,
+                        },
+                        level,
+                    );
+                    acc[0].add(&sum);
+                    acc
+                };
+                let scalar = run(Level::Scalar);
+                let force: DVec2 = scalar.iter().map(|a| a.force).sum();
+                let scale: f64 = scalar.iter().map(|a| a.force.length()).sum();
+                assert!(
+                    force.length() <= 1e-12 * scale,
+                    "{what}: pressure forces sum to {force}"
+                );
+                let visc: DVec2 = scalar.iter().zip(&packed).map(|(a, p)| a.visc * p.m).sum();
+                let scale: f64 = scalar
+                    .iter()
+                    .zip(&packed)
+                    .map(|(a, p)| (a.visc * p.m).length())
+                    .sum();
+                assert!(
+                    visc.length() <= 1e-12 * scale.max(1e-300),
+                    "{what}: viscous forces sum to {visc}"
+                );
+                if !vector {
+                    continue;
+                }
+                for level in [Level::Avx2, Level::Avx512] {
+                    if level.supported() != level {
+                        continue;
+                    }
+                    let lanes = run(level);
+                    for (k, (s, l)) in scalar.iter().zip(&lanes).enumerate() {
+                        let bits = |a: &Acc<DVec2>| {
+                            [
+                                a.force.x, a.force.y, a.visc.x, a.visc.y, a.div, a.flux, a.heat,
+                                a.vsig_max,
+                            ]
+                            .map(f64::to_bits)
+                        };
+                        assert_eq!(
+                            bits(s),
+                            bits(l),
+                            "{what}, {level}: particle {k} of trial {trial}: {s:?} against {l:?}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+}

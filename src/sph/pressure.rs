@@ -1,9 +1,11 @@
 //! The variational pressure terms, from the Lagrangian `L = sum_i m_i (|v_i|^2 / 2 - e_i)`
-//! with `rho = m n` (`scheme.md`, eqs. 3 and 4):
+//! with `rho = m n` (`docs/scheme.md`, eqs. 3 and 4):
 //! `m_i dv_i/dt = - sum_j [ P_i / (Omega_i n_i^2) grad_i W_ij(h_i) + P_j / (Omega_j n_j^2) grad_i W_ij(h_j) ]`
 //! `de_i/dt = P_i / (Omega_i m_i n_i^2) sum_j v_ij . grad_i W_ij(h_i)`.
 //! Antisymmetric in `i, j`: total momentum is conserved to round-off, and the work of the
 //! force is exactly the energy-equation term summed over particles.
+
+use super::lane::Lane;
 
 /// `P / (Omega n^2)`, computed once per particle.
 #[inline(always)]
@@ -14,7 +16,7 @@ pub fn p_term(p: f64, omega: f64, n: f64) -> f64 {
 /// The scalar that multiplies `xhat_ij` in `m_i dv_i/dt` (given `F`), or `x_ij` (given
 /// `G = F / r`, as the pair loop passes it).
 #[inline(always)]
-pub fn force_term(p_term_i: f64, f_i: f64, p_term_j: f64, f_j: f64) -> f64 {
+pub fn force_term<L: Lane>(p_term_i: L, f_i: L, p_term_j: L, f_j: L) -> L {
     -(p_term_i * f_i + p_term_j * f_j)
 }
 
@@ -22,4 +24,30 @@ pub fn force_term(p_term_i: f64, f_i: f64, p_term_j: f64, f_j: f64) -> f64 {
 #[inline(always)]
 pub fn energy_rate(p_term_i: f64, m_i: f64, divergence: f64) -> f64 {
     p_term_i / m_i * divergence
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sph::lane::check_lanes;
+
+    /// Pressure terms of both signs (a stiffened liquid under tension), `G` at both sides.
+    #[test]
+    fn force_term_in_every_lane() {
+        let draw = |r: &mut crate::sph::lane::check::Rng| {
+            [
+                r.range(-1e3, 1e6),
+                -r.scale(1e-2, 1e8),
+                r.range(-1e3, 1e6),
+                -r.scale(1e-2, 1e8),
+            ]
+        };
+        check_lanes!(
+            "pressure::force_term",
+            draw,
+            |pt_i, g_i, pt_j, g_j| [force_term(pt_i, g_i, pt_j, g_j)],
+            reference: |[a, ga, b, gb]: [f64; 4]| [-(a * ga) - b * gb],
+            tol: 0.0
+        );
+    }
 }

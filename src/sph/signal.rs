@@ -1,13 +1,61 @@
 //! Signal velocities: one per dissipation term, `vsig_X = alpha_X cbar_ij - beta_X w_ij`
-//! (`scheme.md`, Dissipation), and the time-step signal `c_i + c_j - 3 min(w_ij, 0)`.
+//! (`docs/scheme.md`, Dissipation), and the time-step signal `c_i + c_j - 3 min(w_ij, 0)`
+//! (Time stepping).
 
+use super::lane::Lane;
+
+/// `vsig = alpha cbar - beta w`.
 #[inline(always)]
-pub fn vsig(alpha: f64, beta: f64, cbar: f64, w_ij: f64) -> f64 {
+pub fn vsig<L: Lane>(alpha: L, beta: L, cbar: L, w_ij: L) -> L {
     alpha * cbar - beta * w_ij
+}
+
+/// The pair mean `(a + b) / 2` (`cbar`, `nbar`, `rhobar`, `Fbar`).
+#[inline(always)]
+pub fn mean<L: Lane>(a: L, b: L) -> L {
+    L::splat(0.5) * (a + b)
 }
 
 /// The pair signal speed the varying time step is limited by.
 #[inline(always)]
-pub fn timestep_signal(c_i: f64, c_j: f64, w_ij: f64) -> f64 {
-    c_i + c_j - 3.0 * w_ij.min(0.0)
+pub fn timestep_signal<L: Lane>(c_i: L, c_j: L, w_ij: L) -> L {
+    c_i + c_j - L::splat(3.0) * w_ij.min(L::splat(0.0))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sph::lane::check_lanes;
+
+    /// Approaching pairs (where the dissipation takes `vsig`), sound speeds over many scales;
+    /// the time-step signal of approaching and receding pairs.
+    #[test]
+    fn signal_speeds_in_every_lane() {
+        let draw = |r: &mut crate::sph::lane::check::Rng| {
+            [
+                r.range(0.0, 3.0),
+                r.range(0.0, 3.0),
+                r.scale(1e-3, 1e4),
+                r.scale(1e-3, 1e4),
+                -r.range(0.0, 50.0),
+            ]
+        };
+        check_lanes!(
+            "signal::vsig, mean",
+            draw,
+            |alpha, beta, c_i, c_j, w| [vsig(alpha, beta, mean(c_i, c_j), w), mean(c_i, c_j)],
+            reference: |[a, b, ci, cj, w]: [f64; 5]| [a * (ci + cj) / 2.0 - b * w, (ci + cj) / 2.0],
+            tol: 1e-12
+        );
+        let draw = |r: &mut crate::sph::lane::check::Rng| {
+            [r.scale(1e-3, 1e4), r.scale(1e-3, 1e4), r.range(-50.0, 50.0)]
+        };
+        check_lanes!(
+            "signal::timestep_signal",
+            draw,
+            |c_i, c_j, w| [timestep_signal(c_i, c_j, w)],
+            reference: |[ci, cj, w]: [f64; 3]| [ci + cj + 3.0 * (-w).max(0.0)],
+            tol: 0.0
+        );
+    }
 }

@@ -8,7 +8,7 @@ use glam::DVec2;
 
 use super::dim::Vector;
 use super::kernel::{AtH, Gaussian};
-use super::simulation::role;
+use super::role;
 
 /// The pairs of a particle `i` with runs of its later candidates, in candidate order. Sums of
 /// `W(r, h_i)` and `h dW/dh(r, h_i)` go to `Out::sum`, those at `h_j` to `Out::nacc`; the
@@ -255,55 +255,10 @@ unsafe fn flush4<V: Vector>(f: &mut Finder<V>, out: &mut Out) {
 #[cfg(target_arch = "x86_64")]
 macro_rules! x86_kernels {
     ($features:literal) => {
-        use super::super::kernel::EXP2_TABLE;
         use super::*;
+        use crate::sph::kernel::w_h_dwdh;
+        use crate::sph::lane::{F64x4, Lane};
         use std::arch::x86_64::*;
-
-        /// `exp_neg` of four lanes, with its operations in its order.
-        #[target_feature(enable = $features)]
-        unsafe fn exp_neg4(x: __m256d) -> __m256d {
-            // SAFETY: the only memory access is the gather, of indices 0..64 into a table of 64.
-            unsafe {
-                const LN2_64_HI: f64 = 6.931_471_803_691_238_2e-1 / 64.0;
-                const LN2_64_LO: f64 = 1.908_214_929_270_587_7e-10 / 64.0;
-                const INV: f64 = 64.0 * std::f64::consts::LOG2_E;
-                const SHIFT: f64 = 6_755_399_441_055_744.0;
-                let shift = _mm256_set1_pd(SHIFT);
-                let t = _mm256_add_pd(_mm256_mul_pd(x, _mm256_set1_pd(INV)), shift);
-                let kf = _mm256_sub_pd(t, shift);
-                let r = _mm256_sub_pd(
-                    _mm256_sub_pd(x, _mm256_mul_pd(kf, _mm256_set1_pd(LN2_64_HI))),
-                    _mm256_mul_pd(kf, _mm256_set1_pd(LN2_64_LO)),
-                );
-                // The low 52 bits of `t` hold 2^51 + k.
-                let bits =
-                    _mm256_and_si256(_mm256_castpd_si256(t), _mm256_set1_epi64x((1 << 52) - 1));
-                let j = _mm256_and_si256(bits, _mm256_set1_epi64x(63));
-                // (2^51 + k) >> 6 = 2^45 + floor(k / 64); the exponent field of 2^q is q + 1023.
-                let q = _mm256_sub_epi64(_mm256_srli_epi64(bits, 6), _mm256_set1_epi64x(1 << 45));
-                let scale = _mm256_castsi256_pd(_mm256_slli_epi64(
-                    _mm256_add_epi64(q, _mm256_set1_epi64x(1023)),
-                    52,
-                ));
-                let tab = _mm256_i64gather_pd::<8>(EXP2_TABLE.as_ptr(), j);
-                let one = _mm256_set1_pd(1.0);
-                let r2 = _mm256_mul_pd(r, r);
-                let a = _mm256_add_pd(one, r);
-                let b = _mm256_add_pd(
-                    _mm256_set1_pd(0.5),
-                    _mm256_mul_pd(r, _mm256_set1_pd(1.0 / 6.0)),
-                );
-                let c = _mm256_add_pd(
-                    _mm256_set1_pd(1.0 / 24.0),
-                    _mm256_mul_pd(r, _mm256_set1_pd(1.0 / 120.0)),
-                );
-                let p = _mm256_add_pd(a, _mm256_mul_pd(r2, _mm256_add_pd(b, _mm256_mul_pd(r2, c))));
-                let v = _mm256_mul_pd(scale, _mm256_mul_pd(tab, p));
-                // 0 below -708, as the scalar version returns.
-                let ok = _mm256_cmp_pd::<_CMP_NLT_UQ>(x, _mm256_set1_pd(-708.0));
-                _mm256_and_pd(ok, v)
-            }
-        }
 
         /// For `m` a 4-bit mask, the lanes set in it, in order (then zeros): the indices that
         /// pack those lanes to the front.
@@ -415,43 +370,31 @@ macro_rules! x86_kernels {
             unsafe {
                 let ai = &run.ati;
                 let (inv_i, sig_i, cut_i) = (
-                    _mm256_set1_pd(ai.inv_h2),
-                    _mm256_set1_pd(ai.sigma),
-                    _mm256_set1_pd(ai.r2_cut),
+                    F64x4::splat(ai.inv_h2),
+                    F64x4::splat(ai.sigma),
+                    F64x4::splat(ai.r2_cut),
                 );
-                let dim = _mm256_set1_pd(run.kernel.dim() as f64);
-                let neg = _mm256_set1_pd(-0.0);
-                let two = _mm256_set1_pd(2.0);
+                let dim = F64x4::splat(run.kernel.dim() as f64);
                 let zero = _mm256_setzero_pd();
                 let at = run.at.as_ptr() as *const f64;
+                // `AtH`'s fields in words: `inv_h2`, `sigma`, `r2_cut` (checked in `kernel`).
+                let field = |i4: __m128i, w: usize| F64x4(_mm256_i32gather_pd::<8>(at.add(w), i4));
                 let mut k = 0;
                 while k < len {
                     let js = _mm_loadu_si128(f.hits.j.as_ptr().add(k) as *const __m128i);
-                    let r2 = _mm256_loadu_pd(f.hits.r2.as_ptr().add(k));
+                    let r2 = F64x4(_mm256_loadu_pd(f.hits.r2.as_ptr().add(k)));
                     let i4 = _mm_slli_epi32::<2>(js);
-                    let inv_j = _mm256_i32gather_pd::<8>(at.add(1), i4);
-                    let sig_j = _mm256_i32gather_pd::<8>(at.add(2), i4);
-                    let cut_j = _mm256_i32gather_pd::<8>(at.add(3), i4);
-                    let in_i = _mm256_cmp_pd::<_CMP_LT_OQ>(r2, cut_i);
-                    let in_j = _mm256_cmp_pd::<_CMP_LT_OQ>(r2, cut_j);
-                    let q2i = _mm256_mul_pd(r2, inv_i);
-                    let q2j = _mm256_mul_pd(r2, inv_j);
-                    let wi = _mm256_and_pd(
-                        in_i,
-                        _mm256_mul_pd(sig_i, exp_neg4(_mm256_xor_pd(q2i, neg))),
+                    let (inv_j, sig_j, cut_j) = (field(i4, 1), field(i4, 2), field(i4, 3));
+                    let (in_i, in_j) = (r2.lt(cut_i), r2.lt(cut_j));
+                    let (wi, dwi) = w_h_dwdh(sig_i, inv_i, dim, r2);
+                    let (wj, dwj) = w_h_dwdh(sig_j, inv_j, dim, r2);
+                    let (wi, dwi, wj, dwj) = (
+                        wi.and(in_i).0,
+                        dwi.and(in_i).0,
+                        wj.and(in_j).0,
+                        dwj.and(in_j).0,
                     );
-                    let wj = _mm256_and_pd(
-                        in_j,
-                        _mm256_mul_pd(sig_j, exp_neg4(_mm256_xor_pd(q2j, neg))),
-                    );
-                    let dwi = _mm256_and_pd(
-                        in_i,
-                        _mm256_mul_pd(wi, _mm256_sub_pd(_mm256_mul_pd(two, q2i), dim)),
-                    );
-                    let dwj = _mm256_and_pd(
-                        in_j,
-                        _mm256_mul_pd(wj, _mm256_sub_pd(_mm256_mul_pd(two, q2j), dim)),
-                    );
+                    let r2 = r2.0;
                     let mut l = [[0.0f64; 4]; 5];
                     _mm256_storeu_pd(l[0].as_mut_ptr(), wi);
                     _mm256_storeu_pd(l[1].as_mut_ptr(), dwi);

@@ -1,19 +1,56 @@
-//! Standard artificial viscosity and the heat it makes (`scheme.md`, eq. 6), approaching
+//! Standard artificial viscosity and the heat it makes (`docs/scheme.md`, eq. 6), approaching
 //! pairs only, `vsig_v = alpha_v cbar_ij - beta_v w_ij`:
 //! `A_i = sum_j m_i m_j vsig_v w_ij / rhobar_ij Fbar_ij xhat_ij`,
 //! `H_i = - 1/2 sum_j m_j vsig_v w_ij^2 / rhobar_ij Fbar_ij` (never negative).
 //! Together they conserve total energy: the work of `A` over a pair is the heat of both.
 
+use super::lane::Lane;
+
 /// What both particles' shares of a pair have in common, taken once a pair (one division, not
 /// two): `vsig_v w_ij / rhobar_ij Fbar_ij`.
 #[inline(always)]
-pub fn pair_factor(vsig: f64, w_ij: f64, rhobar: f64, fbar: f64) -> f64 {
+pub fn pair_factor<L: Lane>(vsig: L, w_ij: L, rhobar: L, fbar: L) -> L {
     vsig * w_ij / rhobar * fbar
 }
 
-/// The pair's share of `A_i / m_i` (multiplies `xhat_ij`) and of `H_i`, from `pair_factor`.
+/// The pair's share of `A_i / m_i` (multiplies `xhat_ij`) and of `H_i`, from `pair_factor`
+/// and the partner's mass.
 #[inline(always)]
-pub fn pair_terms(m_j: f64, factor: f64, w_ij: f64) -> (f64, f64) {
+pub fn pair_terms<L: Lane>(m_j: L, factor: L, w_ij: L) -> (L, L) {
     let k = m_j * factor;
-    (k, -0.5 * k * w_ij)
+    (k, L::splat(-0.5) * k * w_ij)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sph::lane::check_lanes;
+
+    /// Approaching pairs (`w < 0`) of unequal masses; also receding ones, which the loops mask.
+    #[test]
+    fn pair_terms_in_every_lane() {
+        let draw = |r: &mut crate::sph::lane::check::Rng| {
+            [
+                r.range(0.0, 500.0),
+                r.range(-100.0, 20.0),
+                r.scale(1e-3, 1e3),
+                -r.scale(1e-2, 1e6),
+                r.scale(1e-8, 1e-2),
+            ]
+        };
+        check_lanes!(
+            "viscosity::pair_factor, pair_terms",
+            draw,
+            |vsig, w, rhobar, fbar, m_j| {
+                let factor = pair_factor(vsig, w, rhobar, fbar);
+                let (k, q) = pair_terms(m_j, factor, w);
+                [factor, k, q]
+            },
+            reference: |[v, w, rb, fb, m]: [f64; 5]| {
+                let f = v * w * fb / rb;
+                [f, m * f, -m * f * w / 2.0]
+            },
+            tol: 1e-12
+        );
+    }
 }

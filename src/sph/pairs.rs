@@ -173,6 +173,17 @@ pub struct Shares<L, P> {
     pub dissipation: Option<Dissipation<L, P>>,
 }
 
+/// What the dissipation of approaching pairs starts from: `F` at both smoothing lengths, the
+/// unit separation, `w`, both sound speeds, and the lanes that approach.
+#[derive(Clone, Copy)]
+struct Approach<L: Lane, P> {
+    f: (L, L),
+    xhat: P,
+    w: L,
+    c: (L, L),
+    mask: L::Mask,
+}
+
 /// The dissipation of a pair, each term where it is on.
 #[derive(Debug, Clone, Copy)]
 pub struct Dissipation<L, P> {
@@ -220,6 +231,7 @@ impl PairKernel {
         // s (and w) are symmetric: both the velocity difference and the separation flip.
         let s = (i.vector(true) - j.vector(true)).dot(dx);
         let force = dx * pressure::force_term(i.get(PTerm), g_i, j.get(PTerm), g_j);
+        let (c_i, c_j) = (i.get(C), j.get(C));
         let approach = s.lt(c(0.0));
         let mut w = c(0.0);
         let mut dissipation = None;
@@ -229,43 +241,45 @@ impl PairKernel {
             let r = dx.dot(dx).masked(approach).sqrt();
             let inv_r = (c(1.0) / r).masked(approach);
             w = s * inv_r;
-            dissipation = Some(self.dissipation(
-                i,
-                j,
-                (g_i * r, g_j * r),
-                dx * inv_r,
+            let pair = Approach {
+                f: (g_i * r, g_j * r),
+                xhat: dx * inv_r,
                 w,
-                approach,
-                same_phase,
-            ));
+                c: (c_i, c_j),
+                mask: approach,
+            };
+            dissipation = Some(self.dissipation(i, j, pair, same_phase));
         }
         Shares {
             div_i: density_rate::divergence_term(s, g_i),
             div_j: density_rate::divergence_term(s, g_j),
             force,
-            vsig: signal::timestep_signal(i.get(C), j.get(C), w),
+            vsig: signal::timestep_signal(c_i, c_j, w),
             dissipation,
         }
     }
 
-    /// The dissipation terms of approaching pairs, from `F` at both smoothing lengths, the unit
-    /// separation `xhat` and `w` (0 in the lanes whose pairs do not approach).
+    /// The dissipation terms of approaching pairs (`pair`: 0 in the lanes whose pairs do not
+    /// approach).
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     fn dissipation<L: Lane, P: Point<L>>(
         &self,
         i: &impl Side<L, P>,
         j: &impl Side<L, P>,
-        (f_i, f_j): (L, L),
-        xhat: P,
-        w: L,
-        approach: L::Mask,
+        pair: Approach<L, P>,
         same_phase: impl FnOnce() -> L::Mask,
     ) -> Dissipation<L, P> {
         use Field::*;
         let (c, pr) = (L::splat, &self.p);
+        let Approach {
+            f: (f_i, f_j),
+            xhat,
+            w,
+            c: (c_i, c_j),
+            mask: approach,
+        } = pair;
         let fbar = signal::mean(f_i, f_j);
-        let cbar = signal::mean(i.get(C), j.get(C));
+        let cbar = signal::mean(c_i, c_j);
         let mut flux = None;
         if self.flux_on {
             let on = if self.flux_across {

@@ -1,4 +1,4 @@
-//! `sphview report`: reruns the study (`../shared/docs/benchmarks.md`) and writes a
+//! `sphview report`: reruns the study (`docs/benchmarks.md`) and writes a
 //! self-contained report into a directory: `report.md` (Markdown, tables inline, figures
 //! linked by relative paths), one SVG per figure and the CSV data behind each figure
 //! (long form, pandas-readable), and `report.json` with every number of the tables.
@@ -339,8 +339,8 @@ fn document(args: &ReportArgs, ctx: &Ctx, tubes: &Section, chamber: &Section, wa
         grid_cells_2d(args)
     );
     md.push_str(
-        "The study's text is `shared/seed/*.txt`; its benchmarks and reported results are summarised in \
-         `shared/docs/benchmarks.md` and the scheme in `shared/docs/scheme.md`.\n\n\
+        "The study's benchmarks and reported results are summarised in the repository's \
+         `docs/benchmarks.md`, and the scheme as implemented is written out in `docs/scheme.md`.\n\n\
          What each section shows:\n\n\
          1. **1D shock tubes** (the study's figures 2 and 3): air-air at t = 0.2 and liquid-gas at \
          t = 1.5e-4, 400 particles, SPH against the exact Riemann solution and the 1D grid (ALE) \

@@ -1,4 +1,4 @@
-//! The numerical core: number-density SPH (`../shared/docs/scheme.md`), generic over the
+//! The numerical core: number-density SPH (`docs/scheme.md`), generic over the
 //! dimension. Plain synchronous code: no threads of its own, no I/O, no terminal, no Rerun.
 //! One file per term of the scheme; `simulation.rs` composes them in the pair loop.
 

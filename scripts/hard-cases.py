@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Runs every case of cases/hard (and the 2D liquid-gas chamber) headless at two resolutions,
 with the scheme as written and with the offered fix where it fails, and prints the outcome
-table of the README. A fixed time step is scaled with the spacing (one Courant number at both
+table of docs/hard-cases.md. A fixed time step is scaled with the spacing (one Courant number at both
 resolutions). Usage: scripts/hard-cases.py [--quick]"""
 import json
 import subprocess

@@ -149,7 +149,7 @@ fn sedov_blast_matches_the_self_similar_solution() {
     let (rho, p) = (c.disc_scaled.rho, c.disc_scaled.p);
     assert!(rho <= 0.10, "scaled L1(rho) = {rho:e}");
     assert!(p <= 0.25, "scaled L1(p) = {p:e}");
-    // The failure the README records: the deposit's particles expand without being shocked,
+    // The failure docs/hard-cases.md records: the deposit's particles expand without being shocked,
     // their evolved number density stays about 4 times the summed one, and they keep their
     // energy. Measured: 0.476 within R/2 against the exact 0.155. Should this pass, the
     // hard-case table is out of date.
@@ -189,10 +189,10 @@ fn sedov_blast_matches_the_self_similar_solution() {
 
 #[test]
 fn sedov_blast_with_conductivity_carries_the_core_energy_out() {
-    // The fix the README offers: conductivity at the 1D figure's alpha_e = 0.5, beta_e = 1.0.
+    // The fix docs/hard-cases.md offers: conductivity at the 1D figure's alpha_e = 0.5, beta_e = 1.0.
     // At 25 per unit it moves a quarter of the core's excess out (measured 0.358 within R/2,
     // 0.476 without, exact 0.155) and the shock stays within 2 spacings (measured +1.08); at
-    // 50 and 100 per unit it halves the L1 errors (README).
+    // 50 and 100 per unit it halves the L1 errors (docs/hard-cases.md).
     let r = run(
         "cases/hard/sedov.toml",
         &[

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use crate::sph::params::{MassFluxField, SchemeParams};
+use crate::sph::params::{self, FieldValue, SchemeParams};
 
 /// Most particles a case may ask for: about 400 bytes a particle, so 2e7 is 8 GB.
 pub const MAX_PARTICLES: usize = 20_000_000;
@@ -55,8 +55,9 @@ pub struct Case {
     pub phases: Vec<Phase>,
     #[serde(rename = "region")]
     pub regions: Vec<Region>,
+    /// The `[scheme]` section: the live-tunable parameters (`sph::params::FIELDS`).
     #[serde(default)]
-    pub scheme: SchemeSection,
+    pub scheme: SchemeParams,
     #[serde(default)]
     pub kernel: KernelSection,
     pub time: TimeSection,
@@ -133,43 +134,6 @@ pub struct Region {
     pub velocity: Option<Vec<f64>>,
     #[serde(rename = "box")]
     pub shape: BoxShape,
-}
-
-#[derive(Debug, Clone, Deserialize, serde::Serialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct SchemeSection {
-    pub alpha_rho: f64,
-    pub beta_rho: f64,
-    pub alpha_v: f64,
-    pub beta_v: f64,
-    pub alpha_e: f64,
-    pub beta_e: f64,
-    pub mass_flux_in_energy: bool,
-    pub mass_flux_field: MassFluxField,
-    pub grad_h: bool,
-    /// Let the mass flux act between particles of different phases (the scheme as written).
-    /// `false` limits it to pairs of one phase: mass does not diffuse from a liquid into a gas
-    /// across their contact, which keeps stiff liquids from cavitating there (water-air, the
-    /// 2D liquid-gas chamber). Costs nothing.
-    pub mass_flux_between_phases: bool,
-}
-
-impl Default for SchemeSection {
-    fn default() -> Self {
-        let p = SchemeParams::default();
-        SchemeSection {
-            alpha_rho: p.alpha_rho,
-            beta_rho: p.beta_rho,
-            alpha_v: p.alpha_v,
-            beta_v: p.beta_v,
-            alpha_e: p.alpha_e,
-            beta_e: p.beta_e,
-            mass_flux_in_energy: p.mass_flux_in_energy,
-            mass_flux_field: p.mass_flux_field,
-            grad_h: true,
-            mass_flux_between_phases: true,
-        }
-    }
 }
 
 #[derive(Debug, Clone, Deserialize, serde::Serialize)]
@@ -343,30 +307,12 @@ impl Case {
 
     /// The live-tunable part of the scheme.
     pub fn params(&self) -> SchemeParams {
-        let s = &self.scheme;
-        SchemeParams {
-            alpha_rho: s.alpha_rho,
-            beta_rho: s.beta_rho,
-            alpha_v: s.alpha_v,
-            beta_v: s.beta_v,
-            alpha_e: s.alpha_e,
-            beta_e: s.beta_e,
-            mass_flux_in_energy: s.mass_flux_in_energy,
-            mass_flux_field: s.mass_flux_field,
-        }
+        self.scheme
     }
 
     /// Writes live parameters back (so a restart keeps the edits).
     pub fn set_params(&mut self, p: &SchemeParams) {
-        let s = &mut self.scheme;
-        s.alpha_rho = p.alpha_rho;
-        s.beta_rho = p.beta_rho;
-        s.alpha_v = p.alpha_v;
-        s.beta_v = p.beta_v;
-        s.alpha_e = p.alpha_e;
-        s.beta_e = p.beta_e;
-        s.mass_flux_in_energy = p.mass_flux_in_energy;
-        s.mass_flux_field = p.mass_flux_field;
+        self.scheme = *p;
     }
 
     /// Index of a phase by name.
@@ -553,16 +499,10 @@ impl Case {
                 ));
             }
         }
-        let s = &self.scheme;
-        for (k, v) in [
-            ("scheme.alpha_rho", s.alpha_rho),
-            ("scheme.beta_rho", s.beta_rho),
-            ("scheme.alpha_v", s.alpha_v),
-            ("scheme.beta_v", s.beta_v),
-            ("scheme.alpha_e", s.alpha_e),
-            ("scheme.beta_e", s.beta_e),
-        ] {
-            self.check_range(k, v, 0.0, SchemeParams::MAX_COEFFICIENT)?;
+        for f in params::FIELDS {
+            if let (Some((lo, hi)), FieldValue::Number(v)) = (f.range(), f.get(&self.scheme)) {
+                self.check_range(&format!("scheme.{}", f.key), v, lo, hi)?;
+            }
         }
         let t = &self.time;
         if !(t.t_end.is_finite() && t.t_end > 0.0) {

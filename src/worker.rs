@@ -11,6 +11,7 @@ use std::time::{Duration, Instant};
 use crate::case::Case;
 use crate::frames;
 use crate::recording::{Level, Recorder, RecorderOptions};
+use crate::sph::params::FIELDS;
 use crate::sph::{AnySimulation, Drift, SchemeParams};
 use crate::validation::{self, Exact};
 
@@ -595,33 +596,14 @@ impl Worker {
     }
 }
 
-/// `alpha_rho 0.5 -> 0.3, ...`: only what changed.
+/// `alpha_rho 0.5 -> 0.3, ...`: only what changed, as a case file writes it.
 pub fn describe_change(old: &SchemeParams, new: &SchemeParams) -> String {
     let mut parts = Vec::new();
-    for (name, a, b) in [
-        ("alpha_rho", old.alpha_rho, new.alpha_rho),
-        ("beta_rho", old.beta_rho, new.beta_rho),
-        ("alpha_v", old.alpha_v, new.alpha_v),
-        ("beta_v", old.beta_v, new.beta_v),
-        ("alpha_e", old.alpha_e, new.alpha_e),
-        ("beta_e", old.beta_e, new.beta_e),
-    ] {
+    for f in FIELDS {
+        let (a, b) = (f.get(old), f.get(new));
         if a != b {
-            parts.push(format!("{name} {a} -> {b}"));
+            parts.push(format!("{} {} -> {}", f.key, f.show(a), f.show(b)));
         }
-    }
-    if old.mass_flux_in_energy != new.mass_flux_in_energy {
-        parts.push(format!(
-            "mass_flux_in_energy {} -> {}",
-            old.mass_flux_in_energy, new.mass_flux_in_energy
-        ));
-    }
-    if old.mass_flux_field != new.mass_flux_field {
-        parts.push(format!(
-            "mass_flux_field {} -> {}",
-            old.mass_flux_field.label(),
-            new.mass_flux_field.label()
-        ));
     }
     parts.join(", ")
 }

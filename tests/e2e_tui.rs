@@ -8,6 +8,8 @@ use std::process::{Command, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
+use sphview::tui::Row;
+
 const COLS: u16 = 140;
 const ROWS: u16 = 45;
 
@@ -139,8 +141,10 @@ fn tui_steers_the_solver_and_leaves_a_complete_recording() {
     // change at the step it takes effect.
     press("\x1b[C");
     screen.wait_for("alpha_rho 0.5 -> 0.6", Duration::from_secs(10));
-    // The resolution row: double it, which restarts the run with 800 particles per unit.
-    for _ in 0..8 {
+    // The resolution row (below the scheme's fields): double it, which restarts the run with
+    // 800 particles per unit.
+    let resolution = Row::ALL.iter().position(|r| *r == Row::Resolution).unwrap();
+    for _ in 0..resolution {
         press("\x1b[B");
     }
     press("\x1b[C");

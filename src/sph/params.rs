@@ -1,5 +1,9 @@
 //! The live-tunable scheme parameters: one small `Copy` struct the app can send to a running
-//! simulation, applied at the next step.
+//! simulation, applied at the next step, and [`FIELDS`], the one table of them that the case
+//! file's `[scheme]` section, the app's parameter panel and the solver's change log read.
+//!
+//! Adding a parameter: a field of [`SchemeParams`] with its default, and a line in [`FIELDS`]
+//! (`coefficient!`, `switch!`, or a [`Kind::Choice`] entry); then the term that reads it.
 
 use serde::{Deserialize, Serialize};
 
@@ -15,37 +19,276 @@ pub enum MassFluxField {
 }
 
 impl MassFluxField {
+    /// Every choice, in the order of [`MassFluxField::LABELS`].
+    pub const ALL: [MassFluxField; 2] = [MassFluxField::Rho, MassFluxField::N];
+    /// The case-file spelling of each choice.
+    pub const LABELS: [&'static str; 2] = ["rho", "n"];
+
     pub fn label(self) -> &'static str {
-        match self {
-            MassFluxField::Rho => "rho",
-            MassFluxField::N => "n",
+        Self::LABELS[self as usize]
+    }
+}
+
+/// The scheme's parameters: the `[scheme]` section of a case file. What each one does, its
+/// range and its case-file key are in [`FIELDS`]; the defaults are those of the study.
+///
+/// Dissipation coefficients come in pairs: each signal velocity is `alpha cbar_ij - beta w_ij`,
+/// applied to approaching pairs only (`w_ij < 0`). A term with both coefficients zero is not
+/// computed.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SchemeParams {
+    pub alpha_rho: f64,
+    pub beta_rho: f64,
+    pub alpha_v: f64,
+    pub beta_v: f64,
+    pub alpha_e: f64,
+    pub beta_e: f64,
+    pub mass_flux_in_energy: bool,
+    pub mass_flux_field: MassFluxField,
+    // Not written with the others: `summary.json` names `grad_h` at its top level, and its
+    // `params` object keeps the keys it had before these two became live-tunable.
+    #[serde(skip_serializing)]
+    pub grad_h: bool,
+    #[serde(skip_serializing)]
+    pub mass_flux_between_phases: bool,
+}
+
+impl Default for SchemeParams {
+    fn default() -> Self {
+        SchemeParams {
+            alpha_rho: 0.5,
+            beta_rho: 1.0,
+            alpha_v: 1.0,
+            beta_v: 2.0,
+            alpha_e: 0.0,
+            beta_e: 0.0,
+            mass_flux_in_energy: false,
+            mass_flux_field: MassFluxField::Rho,
+            grad_h: true,
+            mass_flux_between_phases: true,
         }
     }
 }
 
-/// Dissipation coefficients. Each signal velocity is `alpha cbar_ij - beta w_ij`, applied to
-/// approaching pairs only (`w_ij < 0`). A term with both coefficients zero is not computed.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct SchemeParams {
-    /// Mass flux, sound-speed part. Default 0.5 (the study's optimum); 0 leaves singular
-    /// spikes at a contact, larger values smear it.
-    pub alpha_rho: f64,
-    /// Mass flux, velocity-jump part. Default 1.0.
-    pub beta_rho: f64,
-    /// Viscosity, sound-speed part. Default 1.0: less lets post-shock oscillations through.
-    pub alpha_v: f64,
-    /// Viscosity, velocity-jump part. Default 2.0: stops interpenetration at strong shocks.
-    pub beta_v: f64,
-    /// Conductivity, sound-speed part. Default 0 (off); the study used 0.5 in 1D, 0.1 in 2D:
-    /// smooths the pressure blip at a contact, at the cost of smearing `e` there.
-    pub alpha_e: f64,
-    /// Conductivity, velocity-jump part. Default 0 (off); 1.0 in 1D, 0.2 in 2D in the study.
-    pub beta_e: f64,
-    /// Carry the mass flux into the energy equation (`P_i / (m_i n_i^2) D_i`). Default off:
-    /// in 2D it fixes magnitudes but misplaces the shock.
-    pub mass_flux_in_energy: bool,
-    /// Which density the mass flux diffuses. Default `rho`.
-    pub mass_flux_field: MassFluxField,
+/// Left/right in the app moves a coefficient by this much, and by the fine step with shift.
+pub const COEFFICIENT_STEP: f64 = 0.1;
+pub const COEFFICIENT_FINE_STEP: f64 = 0.01;
+
+/// What sort of value a field holds, and how the app edits it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Kind {
+    /// A dissipation coefficient, in `[0, SchemeParams::MAX_COEFFICIENT]`; the app's
+    /// left/right keys move it by `step` (by `fine_step` with shift).
+    Coefficient { step: f64, fine_step: f64 },
+    /// On or off.
+    Switch,
+    /// One of a few named choices, written as their label in a case file.
+    Choice { labels: &'static [&'static str] },
+}
+
+/// A field's value; [`FieldValue::Choice`] is an index into the field's labels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FieldValue {
+    Number(f64),
+    Switch(bool),
+    Choice(usize),
+}
+
+/// One parameter of the scheme: its case-file key (under `[scheme]`), what it does, what it
+/// holds, and how to read and write it on a [`SchemeParams`].
+#[derive(Debug)]
+pub struct Field {
+    /// The key under `[scheme]`, the name of the `SchemeParams` field and of the app's row.
+    pub key: &'static str,
+    /// What it does, in one line.
+    pub doc: &'static str,
+    /// How [`SchemeParams::label`] names it: `tag=value` for a coefficient; a switch or a
+    /// choice shows only when it differs from its default, as `tag` or `tag(label)`.
+    pub tag: &'static str,
+    pub kind: Kind,
+    get: fn(&SchemeParams) -> FieldValue,
+    /// Stores a value of the field's kind (the only kind [`Field::set`] lets through).
+    put: fn(&mut SchemeParams, FieldValue),
+}
+
+/// Fields are told apart by their key.
+impl PartialEq for Field {
+    fn eq(&self, other: &Field) -> bool {
+        self.key == other.key
+    }
+}
+impl Eq for Field {}
+
+/// The table's entry for the `SchemeParams` field `$name`, held as `FieldValue::$held`.
+macro_rules! field {
+    ($name:ident, $held:ident, $kind:expr, $tag:literal, $doc:literal) => {
+        Field {
+            key: stringify!($name),
+            doc: $doc,
+            tag: $tag,
+            kind: $kind,
+            get: |p| FieldValue::$held(p.$name),
+            put: |p, v| {
+                if let FieldValue::$held(x) = v {
+                    p.$name = x;
+                }
+            },
+        }
+    };
+}
+
+macro_rules! coefficient {
+    ($name:ident, $tag:literal, $doc:literal) => {
+        field!(
+            $name,
+            Number,
+            Kind::Coefficient {
+                step: COEFFICIENT_STEP,
+                fine_step: COEFFICIENT_FINE_STEP,
+            },
+            $tag,
+            $doc
+        )
+    };
+}
+
+macro_rules! switch {
+    ($name:ident, $tag:literal, $doc:literal) => {
+        field!($name, Switch, Kind::Switch, $tag, $doc)
+    };
+}
+
+/// Every parameter of the scheme, in the order the app lists them.
+pub const FIELDS: &[Field] = &[
+    coefficient!(
+        alpha_rho,
+        "a_rho",
+        "Mass flux, sound-speed part. 0.5 is the study's optimum; 0 leaves singular spikes at a contact, larger values smear it."
+    ),
+    coefficient!(beta_rho, "b_rho", "Mass flux, velocity-jump part."),
+    coefficient!(
+        alpha_v,
+        "a_v",
+        "Viscosity, sound-speed part. Below 1, post-shock oscillations come through."
+    ),
+    coefficient!(
+        beta_v,
+        "b_v",
+        "Viscosity, velocity-jump part. 2 stops interpenetration at strong shocks."
+    ),
+    coefficient!(
+        alpha_e,
+        "a_e",
+        "Conductivity, sound-speed part (the study: 0.5 in 1D, 0.1 in 2D). Smooths the pressure blip at a contact and smears e there."
+    ),
+    coefficient!(
+        beta_e,
+        "b_e",
+        "Conductivity, velocity-jump part (the study: 1.0 in 1D, 0.2 in 2D)."
+    ),
+    switch!(
+        mass_flux_in_energy,
+        "flux->e",
+        "Carry the mass flux into the energy equation (P_i / (m_i n_i^2) D_i). In 2D it fixes magnitudes but misplaces the shock."
+    ),
+    Field {
+        key: "mass_flux_field",
+        doc: "Which density the mass flux diffuses: rho keeps the total mass exact for unequal masses, n pumps volume across a contact.",
+        tag: "flux",
+        kind: Kind::Choice {
+            labels: &MassFluxField::LABELS,
+        },
+        get: |p| FieldValue::Choice(p.mass_flux_field as usize),
+        put: |p, v| {
+            if let FieldValue::Choice(i) = v
+                && let Some(&f) = MassFluxField::ALL.get(i)
+            {
+                p.mass_flux_field = f;
+            }
+        },
+    },
+    switch!(
+        grad_h,
+        "no-grad-h",
+        "The grad-h correction Omega of the density sum's smoothing length; off, every Omega is 1."
+    ),
+    switch!(
+        mass_flux_between_phases,
+        "flux-within-phases",
+        "Let the mass flux act between particles of different phases (the scheme as written). Off, mass stays in its phase, which keeps stiff liquids from cavitating at a contact."
+    ),
+];
+
+/// The field of a `[scheme]` key.
+pub fn field(key: &str) -> Option<&'static Field> {
+    FIELDS.iter().find(|f| f.key == key)
+}
+
+impl Field {
+    /// The field's value in `p`.
+    pub fn get(&self, p: &SchemeParams) -> FieldValue {
+        (self.get)(p)
+    }
+
+    /// Sets the field in `p` to `v` if [`Field::accepts`] it; false (and `p` unchanged) if not.
+    pub fn set(&self, p: &mut SchemeParams, v: FieldValue) -> bool {
+        let ok = self.accepts(v);
+        if ok {
+            (self.put)(p, v);
+        }
+        ok
+    }
+
+    /// Whether `v` is of this field's kind and in its range.
+    pub fn accepts(&self, v: FieldValue) -> bool {
+        match (self.kind, v) {
+            (Kind::Coefficient { .. }, FieldValue::Number(x)) => {
+                self.range().is_some_and(|(lo, hi)| x >= lo && x <= hi)
+            }
+            (Kind::Switch, FieldValue::Switch(_)) => true,
+            (Kind::Choice { labels }, FieldValue::Choice(i)) => i < labels.len(),
+            _ => false,
+        }
+    }
+
+    /// The range of a coefficient.
+    pub fn range(&self) -> Option<(f64, f64)> {
+        match self.kind {
+            Kind::Coefficient { .. } => Some((0.0, SchemeParams::MAX_COEFFICIENT)),
+            _ => None,
+        }
+    }
+
+    pub fn is_coefficient(&self) -> bool {
+        matches!(self.kind, Kind::Coefficient { .. })
+    }
+
+    /// The value as a case file writes it (`0.5`, `true`, `rho`).
+    pub fn show(&self, v: FieldValue) -> String {
+        match (self.kind, v) {
+            (Kind::Choice { labels }, FieldValue::Choice(i)) => {
+                labels.get(i).copied().unwrap_or("?").to_string()
+            }
+            (_, FieldValue::Number(x)) => x.to_string(),
+            (_, FieldValue::Switch(on)) => on.to_string(),
+            (_, FieldValue::Choice(i)) => i.to_string(),
+        }
+    }
+
+    /// What the case file may give for this key, in words.
+    pub fn allowed(&self) -> String {
+        match self.kind {
+            Kind::Coefficient { .. } => {
+                format!("a number in [0, {}]", SchemeParams::MAX_COEFFICIENT)
+            }
+            Kind::Switch => "true or false".to_string(),
+            Kind::Choice { labels } => {
+                let quoted: Vec<String> = labels.iter().map(|l| format!("{l:?}")).collect();
+                format!("one of {}", quoted.join(", "))
+            }
+        }
+    }
 }
 
 impl SchemeParams {
@@ -62,41 +305,145 @@ impl SchemeParams {
         self.alpha_e != 0.0 || self.beta_e != 0.0
     }
 
-    /// A short label for titles and recording names.
+    /// A short label for titles and recording names: every coefficient, then the switches
+    /// and choices that differ from their defaults (`a_rho=0.5 ... b_e=0 flux->e flux(n)`).
     pub fn label(&self) -> String {
-        format!(
-            "a_rho={} b_rho={} a_v={} b_v={} a_e={} b_e={}{}{}",
-            self.alpha_rho,
-            self.beta_rho,
-            self.alpha_v,
-            self.beta_v,
-            self.alpha_e,
-            self.beta_e,
-            if self.mass_flux_in_energy {
-                " flux->e"
-            } else {
-                ""
-            },
-            if self.mass_flux_field == MassFluxField::N {
-                " flux(n)"
-            } else {
-                ""
-            },
-        )
+        let defaults = SchemeParams::default();
+        let mut coefficients = Vec::new();
+        let mut options = String::new();
+        for f in FIELDS {
+            let v = f.get(self);
+            match v {
+                FieldValue::Number(x) => coefficients.push(format!("{}={x}", f.tag)),
+                _ if v == f.get(&defaults) => {}
+                FieldValue::Switch(_) => options += &format!(" {}", f.tag),
+                FieldValue::Choice(_) => options += &format!(" {}({})", f.tag, f.show(v)),
+            }
+        }
+        coefficients.join(" ") + &options
     }
 }
 
-impl Default for SchemeParams {
-    fn default() -> Self {
-        SchemeParams {
-            alpha_rho: 0.5,
-            beta_rho: 1.0,
-            alpha_v: 1.0,
-            beta_v: 2.0,
-            alpha_e: 0.0,
-            beta_e: 0.0,
-            mass_flux_in_energy: false,
-            mass_flux_field: MassFluxField::Rho,
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde::de::{self, Visitor};
+
+    /// A deserializer that only records the field names a struct asks for.
+    struct FieldNames(&'static [&'static str]);
+
+    impl<'de> de::Deserializer<'de> for &mut FieldNames {
+        type Error = de::value::Error;
+
+        fn deserialize_any<V: Visitor<'de>>(self, _: V) -> Result<V::Value, Self::Error> {
+            Err(de::Error::custom("only a struct is read"))
         }
+
+        fn deserialize_struct<V: Visitor<'de>>(
+            self,
+            _name: &'static str,
+            fields: &'static [&'static str],
+            _: V,
+        ) -> Result<V::Value, Self::Error> {
+            self.0 = fields;
+            Err(de::Error::custom("names taken"))
+        }
+
+        serde::forward_to_deserialize_any! {
+            bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string bytes
+            byte_buf option unit unit_struct newtype_struct seq tuple tuple_struct map enum
+            identifier ignored_any
+        }
+    }
+
+    #[test]
+    fn the_table_lists_every_field_of_the_struct_in_order() {
+        let mut names = FieldNames(&[]);
+        let _ = SchemeParams::deserialize(&mut names);
+        let keys: Vec<&str> = FIELDS.iter().map(|f| f.key).collect();
+        assert_eq!(names.0, keys.as_slice());
+    }
+
+    /// A value of `f` other than its default, and how a case file writes it.
+    fn other_value(f: &Field) -> (FieldValue, String) {
+        match (f.kind, f.get(&SchemeParams::default())) {
+            (_, FieldValue::Number(x)) => (FieldValue::Number(x + 0.25), format!("{:?}", x + 0.25)),
+            (_, FieldValue::Switch(on)) => (FieldValue::Switch(!on), (!on).to_string()),
+            (Kind::Choice { labels }, FieldValue::Choice(i)) => {
+                let j = (i + 1) % labels.len();
+                (FieldValue::Choice(j), format!("{:?}", labels[j]))
+            }
+            (k, v) => panic!("{}: kind {k:?} holds {v:?}", f.key),
+        }
+    }
+
+    #[test]
+    fn each_key_of_a_case_file_reaches_the_field_the_table_reads() {
+        let defaults = SchemeParams::default();
+        for f in FIELDS {
+            let (value, written) = other_value(f);
+            let text = format!("{} = {written}", f.key);
+            let p: SchemeParams = toml::from_str(&text).unwrap_or_else(|e| panic!("{text}: {e}"));
+            assert_eq!(f.get(&p), value, "{text}");
+            for g in FIELDS.iter().filter(|g| g.key != f.key) {
+                assert_eq!(g.get(&p), g.get(&defaults), "{text} changed {}", g.key);
+            }
+            // And the table's setter writes the same field.
+            let mut q = defaults;
+            assert!(f.set(&mut q, value), "{}", f.key);
+            assert_eq!(q, p, "{}", f.key);
+        }
+    }
+
+    #[test]
+    fn set_refuses_other_kinds_and_values_out_of_range() {
+        for f in FIELDS {
+            let mut p = SchemeParams::default();
+            let wrong = match f.kind {
+                Kind::Coefficient { .. } => vec![
+                    FieldValue::Number(-0.1),
+                    FieldValue::Number(SchemeParams::MAX_COEFFICIENT + 0.1),
+                    FieldValue::Number(f64::NAN),
+                    FieldValue::Switch(true),
+                ],
+                Kind::Switch => vec![FieldValue::Number(1.0), FieldValue::Choice(0)],
+                Kind::Choice { labels } => {
+                    vec![FieldValue::Choice(labels.len()), FieldValue::Switch(false)]
+                }
+            };
+            for v in wrong {
+                assert!(!f.set(&mut p, v), "{} took {v:?}", f.key);
+                assert_eq!(p, SchemeParams::default(), "{} changed by {v:?}", f.key);
+            }
+        }
+    }
+
+    #[test]
+    fn the_summary_keeps_its_params_object() {
+        // `summary.json` writes these keys and no others (grad_h stands at its top level).
+        assert_eq!(
+            serde_json::to_string(&SchemeParams::default()).unwrap(),
+            r#"{"alpha_rho":0.5,"beta_rho":1.0,"alpha_v":1.0,"beta_v":2.0,"alpha_e":0.0,"beta_e":0.0,"mass_flux_in_energy":false,"mass_flux_field":"rho"}"#
+        );
+        for m in MassFluxField::ALL {
+            assert_eq!(
+                serde_json::to_string(&m).unwrap(),
+                format!("{:?}", m.label())
+            );
+        }
+    }
+
+    #[test]
+    fn label_names_coefficients_and_options_off_their_defaults() {
+        let mut p = SchemeParams::default();
+        assert_eq!(p.label(), "a_rho=0.5 b_rho=1 a_v=1 b_v=2 a_e=0 b_e=0");
+        p.mass_flux_in_energy = true;
+        p.mass_flux_field = MassFluxField::N;
+        p.grad_h = false;
+        p.alpha_e = 0.25;
+        assert_eq!(
+            p.label(),
+            "a_rho=0.5 b_rho=1 a_v=1 b_v=2 a_e=0.25 b_e=0 flux->e flux(n) no-grad-h"
+        );
     }
 }

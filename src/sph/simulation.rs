@@ -94,11 +94,8 @@ pub enum DtPolicy {
 #[derive(Debug, Clone)]
 pub struct Setup {
     pub dim: usize,
-    /// Whether the mass flux acts across a contact of two phases.
-    pub mass_flux_between_phases: bool,
     pub dx: f64,
     pub eta: f64,
-    pub grad_h: bool,
     pub anchor: Anchor,
     pub phases: Vec<(String, StiffenedGas)>,
     pub region_names: Vec<String>,
@@ -223,7 +220,7 @@ macro_rules! fin {
     ($sim:ident, $kick:expr) => {
         Fin {
             kick: $kick,
-            grad_h: $sim.setup.grad_h,
+            grad_h: $sim.params.grad_h,
             cfl: matches!($sim.dt_policy, DtPolicy::Cfl(_)),
             flux_rho: $sim.params.mass_flux_field == MassFluxField::Rho,
             flux_energy: $sim.params.mass_flux_in_energy && $sim.params.mass_flux_on(),
@@ -1006,10 +1003,8 @@ impl<V: Vector> Simulation<V> {
         };
         let setup = Setup {
             dim,
-            mass_flux_between_phases: case.scheme.mass_flux_between_phases,
             dx,
             eta: case.kernel.eta,
-            grad_h: case.scheme.grad_h,
             anchor,
             phases,
             region_names: case
@@ -1345,7 +1340,7 @@ impl<V: Vector> Simulation<V> {
             .check();
             let ctx = ChunkCtx {
                 walk,
-                kernel: PairKernel::new(&self.params, self.setup.mass_flux_between_phases),
+                kernel: PairKernel::new(&self.params, self.params.mass_flux_between_phases),
                 bounds: if piped {
                     &self.chunk_bounds
                 } else {
@@ -1581,7 +1576,7 @@ impl<V: Vector> Simulation<V> {
         self.sort_by_cell(ext);
         self.assign_roles();
         self.pack()?;
-        let grad_h = self.setup.grad_h;
+        let grad_h = self.params.grad_h;
         let par = self.par();
         // Without grad-h every Omega stays 1. A pipelined sweep takes the rates as it goes.
         let (listed, post) = self.sweep(grad_h, Some(kick));

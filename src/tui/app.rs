@@ -12,14 +12,11 @@ use std::path::{Path, PathBuf};
 use crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
 
 use crate::case::Case;
-use crate::sph::params::{MassFluxField, SchemeParams};
+use crate::sph::params::{FIELDS, Field, FieldValue, Kind, SchemeParams};
 use crate::worker::{Control, Report, Status, View};
 
 /// Lines the log keeps.
 pub const LOG_LINES: usize = 200;
-/// Step of a dissipation coefficient (left/right) and its fine step (shift, H/L, </>).
-pub const COEFFICIENT_STEP: f64 = 0.1;
-pub const COEFFICIENT_FINE_STEP: f64 = 0.01;
 /// Step of `kernel.eta` and its fine step.
 pub const ETA_STEP: f64 = 0.05;
 pub const ETA_FINE_STEP: f64 = 0.01;
@@ -64,49 +61,37 @@ pub const HELP: &[(&str, &str)] = &[
     ("q, Esc, Ctrl-C", "quit"),
 ];
 
-/// A row of the parameter panel.
+/// A row of the parameter panel: one per field of the scheme's table, then the case's
+/// resolution and eta, and the case itself.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Row {
-    AlphaRho,
-    BetaRho,
-    AlphaV,
-    BetaV,
-    AlphaE,
-    BetaE,
-    MassFluxInEnergy,
-    MassFluxField,
+    Scheme(&'static Field),
     Resolution,
     Eta,
     Case,
 }
 
+/// How many rows the panel has.
+const ROWS: usize = FIELDS.len() + 3;
+
 impl Row {
     /// The panel's rows, top to bottom.
-    pub const ALL: [Row; 11] = [
-        Row::AlphaRho,
-        Row::BetaRho,
-        Row::AlphaV,
-        Row::BetaV,
-        Row::AlphaE,
-        Row::BetaE,
-        Row::MassFluxInEnergy,
-        Row::MassFluxField,
-        Row::Resolution,
-        Row::Eta,
-        Row::Case,
-    ];
+    pub const ALL: [Row; ROWS] = {
+        let mut all = [Row::Case; ROWS];
+        let mut i = 0;
+        while i < FIELDS.len() {
+            all[i] = Row::Scheme(&FIELDS[i]);
+            i += 1;
+        }
+        all[i] = Row::Resolution;
+        all[i + 1] = Row::Eta;
+        all
+    };
 
     /// The label shown in the panel (the case-file key).
     pub fn name(self) -> &'static str {
         match self {
-            Row::AlphaRho => "alpha_rho",
-            Row::BetaRho => "beta_rho",
-            Row::AlphaV => "alpha_v",
-            Row::BetaV => "beta_v",
-            Row::AlphaE => "alpha_e",
-            Row::BetaE => "beta_e",
-            Row::MassFluxInEnergy => "mass_flux_in_energy",
-            Row::MassFluxField => "mass_flux_field",
+            Row::Scheme(f) => f.key,
             Row::Resolution => "resolution",
             Row::Eta => "eta",
             Row::Case => "case",
@@ -118,55 +103,38 @@ impl Row {
         self.is_coefficient() || matches!(self, Row::Resolution | Row::Eta)
     }
 
-    /// The six dissipation coefficients.
+    /// The scheme's dissipation coefficients.
     pub fn is_coefficient(self) -> bool {
-        matches!(
-            self,
-            Row::AlphaRho | Row::BetaRho | Row::AlphaV | Row::BetaV | Row::AlphaE | Row::BetaE
-        )
+        matches!(self, Row::Scheme(f) if f.is_coefficient())
     }
 
     /// What a value of this row may be, for messages.
     pub fn allowed(self) -> String {
         match self {
-            r if r.is_coefficient() => {
-                format!("a number in [0, {}]", SchemeParams::MAX_COEFFICIENT)
-            }
+            Row::Scheme(f) => match f.kind {
+                Kind::Coefficient { .. } => f.allowed(),
+                Kind::Switch => "on or off".to_string(),
+                Kind::Choice { labels } => labels.join(" or "),
+            },
             Row::Resolution => {
                 format!(
                     "a whole number of particles per unit length from {RESOLUTION_MIN} to {RESOLUTION_MAX}"
                 )
             }
             Row::Eta => format!("a number in [{ETA_MIN}, {ETA_MAX}]"),
-            Row::MassFluxInEnergy => "on or off".to_string(),
-            Row::MassFluxField => "rho or n".to_string(),
-            _ => "a case file under cases/".to_string(),
+            Row::Case => "a case file under cases/".to_string(),
         }
     }
 
     /// The coefficient this row edits.
     pub fn coefficient(self, p: &SchemeParams) -> Option<f64> {
-        Some(match self {
-            Row::AlphaRho => p.alpha_rho,
-            Row::BetaRho => p.beta_rho,
-            Row::AlphaV => p.alpha_v,
-            Row::BetaV => p.beta_v,
-            Row::AlphaE => p.alpha_e,
-            Row::BetaE => p.beta_e,
-            _ => return None,
-        })
-    }
-
-    fn coefficient_mut(self, p: &mut SchemeParams) -> Option<&mut f64> {
-        Some(match self {
-            Row::AlphaRho => &mut p.alpha_rho,
-            Row::BetaRho => &mut p.beta_rho,
-            Row::AlphaV => &mut p.alpha_v,
-            Row::BetaV => &mut p.beta_v,
-            Row::AlphaE => &mut p.alpha_e,
-            Row::BetaE => &mut p.beta_e,
-            _ => return None,
-        })
+        match self {
+            Row::Scheme(f) => match f.get(p) {
+                FieldValue::Number(v) => Some(v),
+                _ => None,
+            },
+            _ => None,
+        }
     }
 }
 
@@ -449,7 +417,7 @@ impl App {
                         input: String::new(),
                     };
                 }
-                Row::MassFluxInEnergy | Row::MassFluxField => self.adjust(row, 1, false),
+                Row::Scheme(_) => self.adjust(row, 1, false),
                 _ => self.open_case_list(),
             },
             Action::TogglePause => {
@@ -561,36 +529,30 @@ impl App {
     fn adjust(&mut self, row: Row, dir: i32, fine: bool) {
         let d = f64::from(dir);
         match row {
-            r if r.is_coefficient() => {
-                let step = if fine {
-                    COEFFICIENT_FINE_STEP
-                } else {
-                    COEFFICIENT_STEP
-                };
-                let old = r.coefficient(&self.params).unwrap_or(0.0);
-                let new = snap(old + d * step).clamp(0.0, SchemeParams::MAX_COEFFICIENT);
-                if new == old {
-                    self.info(format!(
-                        "{} is at its {} ({})",
-                        r.name(),
-                        if dir < 0 { "minimum" } else { "maximum" },
-                        r.allowed()
-                    ));
-                } else {
-                    self.set_coefficient(r, new);
+            Row::Scheme(f) => match (f.kind, f.get(&self.params)) {
+                (Kind::Coefficient { step, fine_step }, FieldValue::Number(old)) => {
+                    let step = if fine { fine_step } else { step };
+                    let (lo, hi) = f.range().unwrap_or((0.0, SchemeParams::MAX_COEFFICIENT));
+                    let new = snap(old + d * step).clamp(lo, hi);
+                    if new == old {
+                        self.info(format!(
+                            "{} is at its {} ({})",
+                            row.name(),
+                            if dir < 0 { "minimum" } else { "maximum" },
+                            row.allowed()
+                        ));
+                    } else {
+                        self.set_field(f, FieldValue::Number(new));
+                    }
                 }
-            }
-            Row::MassFluxInEnergy => {
-                self.params.mass_flux_in_energy = !self.params.mass_flux_in_energy;
-                self.send_params();
-            }
-            Row::MassFluxField => {
-                self.params.mass_flux_field = match self.params.mass_flux_field {
-                    MassFluxField::Rho => MassFluxField::N,
-                    MassFluxField::N => MassFluxField::Rho,
-                };
-                self.send_params();
-            }
+                (_, FieldValue::Switch(on)) => self.set_field(f, FieldValue::Switch(!on)),
+                (Kind::Choice { labels }, FieldValue::Choice(i)) => {
+                    let n = labels.len().max(1);
+                    let next = (if dir < 0 { i + n - 1 } else { i + 1 }) % n;
+                    self.set_field(f, FieldValue::Choice(next));
+                }
+                _ => {}
+            },
             Row::Resolution => {
                 let old = self.case.resolution.per_unit_length;
                 let new = if fine {
@@ -639,14 +601,14 @@ impl App {
             }
         };
         match row {
-            r if r.is_coefficient() => {
-                if (0.0..=SchemeParams::MAX_COEFFICIENT).contains(&value) {
-                    self.set_coefficient(r, value);
+            Row::Scheme(f) if row.is_coefficient() => {
+                if f.accepts(FieldValue::Number(value)) {
+                    self.set_field(f, FieldValue::Number(value));
                 } else {
                     self.error(format!(
                         "{} = {text} refused; allowed: {}",
-                        r.name(),
-                        r.allowed()
+                        row.name(),
+                        row.allowed()
                     ));
                 }
             }
@@ -673,11 +635,10 @@ impl App {
         }
     }
 
-    fn set_coefficient(&mut self, row: Row, v: f64) {
-        if let Some(c) = row.coefficient_mut(&mut self.params) {
-            *c = v;
+    fn set_field(&mut self, f: &Field, v: FieldValue) {
+        if f.set(&mut self.params, v) {
+            self.send_params();
         }
-        self.send_params();
     }
 
     fn send_params(&mut self) {
@@ -846,6 +807,7 @@ fn same_file(a: &Path, b: &Path) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sph::MassFluxField;
 
     fn case_path(name: &str) -> PathBuf {
         Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -875,6 +837,14 @@ mod tests {
         for c in s.chars() {
             press(app, KeyCode::Char(c));
         }
+    }
+
+    /// The row of a scheme field.
+    fn scheme(key: &str) -> Row {
+        Row::ALL
+            .into_iter()
+            .find(|r| r.name() == key)
+            .unwrap_or_else(|| panic!("no row {key}"))
     }
 
     fn select(app: &mut App, row: Row) {
@@ -925,7 +895,7 @@ mod tests {
     #[test]
     fn right_on_alpha_rho_raises_it_and_sends_set_params() {
         let mut app = air();
-        assert_eq!(app.selected_row(), Row::AlphaRho);
+        assert_eq!(app.selected_row(), scheme("alpha_rho"));
         assert_eq!(app.params().alpha_rho, 0.5);
         press(&mut app, KeyCode::Right);
         assert_eq!(app.params().alpha_rho, 0.6);
@@ -1014,17 +984,14 @@ mod tests {
         press(&mut app, KeyCode::Enter);
         assert!(matches!(
             app.mode(),
-            Mode::Editing {
-                row: Row::AlphaRho,
-                ..
-            }
+            Mode::Editing { row, .. } if *row == scheme("alpha_rho")
         ));
         type_str(&mut app, "0.255");
         press(&mut app, KeyCode::Backspace);
         assert_eq!(
             app.mode(),
             &Mode::Editing {
-                row: Row::AlphaRho,
+                row: scheme("alpha_rho"),
                 input: "0.25".into()
             }
         );
@@ -1172,11 +1139,11 @@ mod tests {
     #[test]
     fn toggles_flip_and_send() {
         let mut app = air();
-        select(&mut app, Row::MassFluxInEnergy);
+        select(&mut app, scheme("mass_flux_in_energy"));
         press(&mut app, KeyCode::Enter);
         assert!(app.params().mass_flux_in_energy);
         assert!(the_set_params(&app).mass_flux_in_energy);
-        select(&mut app, Row::MassFluxField);
+        select(&mut app, scheme("mass_flux_field"));
         press(&mut app, KeyCode::Right);
         assert_eq!(app.params().mass_flux_field, MassFluxField::N);
         let p = the_set_params(&app);

@@ -17,7 +17,7 @@ use ratatui::widgets::{
 };
 
 use super::app::{App, HELP, Mode, Row, STALE_TICKS, TICK_MS};
-use crate::sph::params::SchemeParams;
+use crate::sph::params::{FieldValue, SchemeParams};
 use crate::worker::{Status, View};
 
 /// Smallest terminal the full layout is drawn in; below it, a compact summary.
@@ -226,9 +226,11 @@ fn value_text(app: &App, row: Row) -> String {
     let p = app.params();
     let case = app.case();
     match row {
-        r if r.is_coefficient() => fmt_value(r.coefficient(p).unwrap_or(f64::NAN)),
-        Row::MassFluxInEnergy => on_off(p.mass_flux_in_energy).into(),
-        Row::MassFluxField => p.mass_flux_field.label().into(),
+        Row::Scheme(f) => match f.get(p) {
+            FieldValue::Number(v) => fmt_value(v),
+            FieldValue::Switch(on) => on_off(on).into(),
+            v => f.show(v),
+        },
         Row::Resolution => case.resolution.per_unit_length.to_string(),
         Row::Eta => fmt_value(case.kernel.eta),
         _ => case.name.clone(),
@@ -242,9 +244,7 @@ fn pending(app: &App, row: Row) -> bool {
     };
     let p: &SchemeParams = app.params();
     match row {
-        r if r.is_coefficient() => r.coefficient(p) != r.coefficient(&s.params),
-        Row::MassFluxInEnergy => p.mass_flux_in_energy != s.params.mass_flux_in_energy,
-        Row::MassFluxField => p.mass_flux_field != s.params.mass_flux_field,
+        Row::Scheme(f) => f.get(p) != f.get(&s.params),
         Row::Resolution => app.case().resolution.per_unit_length != s.per_unit_length,
         Row::Eta => app.case().kernel.eta != s.eta,
         _ => app.case().name != s.case_name,
@@ -272,7 +272,8 @@ fn render_params(app: &App, area: Rect, buf: &mut Buffer) {
             let marker = if selected { "> " } else { "  " };
             let mut spans = vec![
                 Span::raw(marker),
-                Span::raw(format!("{:<NAME_WIDTH$}", row.name())),
+                // A name longer than the column still keeps a space before its value.
+                Span::raw(format!("{:<w$} ", row.name(), w = NAME_WIDTH - 1)),
             ];
             match editing {
                 Some((r, input)) if r == row => spans.push(Span::styled(
@@ -309,6 +310,9 @@ fn render_params(app: &App, area: Rect, buf: &mut Buffer) {
         ];
         if any_pending {
             text.push(Line::styled("* not yet applied by the solver", dim));
+        }
+        if let Row::Scheme(f) = app.selected_row() {
+            text.push(Line::styled(f.doc, dim));
         }
         Paragraph::new(text)
             .wrap(Wrap { trim: true })

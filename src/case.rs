@@ -7,6 +7,9 @@ use serde::Deserialize;
 
 use crate::sph::params::{self, FieldValue, SchemeParams};
 
+mod regions;
+pub use regions::{box_energy, exact_region_measures, region_at};
+
 /// Most particles a case may ask for: about 400 bytes a particle, so 2e7 is 8 GB.
 pub const MAX_PARTICLES: usize = 20_000_000;
 /// Bytes of memory a particle costs (state, rates, derived fields, neighbour grid), estimated.
@@ -659,7 +662,7 @@ impl Case {
                 ));
             }
         }
-        let energy = crate::sedov::compare::box_energy(self);
+        let energy = box_energy(self);
         if !(energy.is_finite() && energy > 0.0) {
             return Err(self.invalid(
                 "region",

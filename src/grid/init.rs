@@ -2,7 +2,7 @@
 //! mixture of the regions covering it, with exact sub-cell fractions for the boxes.
 //!
 //! Within a cell, the box faces that cut it split it into sub-boxes over which the region a
-//! point belongs to (the last box strictly containing it, `sph::setup::region_at`) does not
+//! point belongs to (the last box strictly containing it, `case::region_at`) does not
 //! change: the sub-box's midpoint names its region, and its volume is that region's share of
 //! the cell. Box faces within `1e-9 dx` of a cell face are taken to lie on it (no slivers).
 //! A cell then gets the sums of its regions' mass, momentum and total energy (with each
@@ -11,8 +11,7 @@
 
 use super::mixture::Mixture;
 use super::solve::Cons;
-use crate::case::Case;
-use crate::sph::setup::region_at;
+use crate::case::{Case, region_at};
 
 /// Box faces closer than this (in cells) to a cell face are taken to lie on it.
 const SNAP_CELLS: f64 = 1e-9;

@@ -14,9 +14,9 @@ use glam::DVec2;
 use serde::Serialize;
 
 use super::Sedov;
-use crate::case::{Case, CaseError, ReferenceKind};
+use crate::case::{Case, CaseError, ReferenceKind, box_energy};
 use crate::sph::Snapshot;
-use crate::sph::setup::{exact_region_measures, lattice};
+use crate::sph::setup::lattice;
 use crate::validation::{l1_failures, position_failure};
 
 /// Radius of the compared disc, in exact shock radii: the whole blast and a ring of the
@@ -43,19 +43,6 @@ pub struct SedovReference {
     pub deposit_particles: usize,
     /// Past this time the exact shock has reached the domain edge nearest the centre.
     pub valid_until: f64,
-}
-
-/// The blast energy of a case by the regions' exact areas: the sum over regions of
-/// `(p - p_ambient) / (gamma - 1)` times the fluid area each owns, `p_ambient` that of the
-/// first region (one ideal phase, as `Case::validate` requires of a Sedov case).
-pub fn box_energy(case: &Case) -> f64 {
-    let gamma = case.phases.first().map_or(f64::NAN, |p| p.gamma);
-    let p0 = case.regions.first().map_or(f64::NAN, |r| r.p);
-    exact_region_measures(case)
-        .iter()
-        .zip(&case.regions)
-        .map(|(area, r)| (r.p - p0) / (gamma - 1.0) * area)
-        .sum()
 }
 
 /// The Sedov reference of a case with `[reference] kind = "sedov"`: the blast energy is what

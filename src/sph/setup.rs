@@ -4,6 +4,8 @@
 
 use super::dim::Vector;
 use crate::case::{Anchor, Case, CaseError};
+// The regions' geometry is the case's own (`case::regions`); the solver reads it from here.
+pub use crate::case::{exact_region_measures, region_at};
 
 /// One lattice site.
 #[derive(Debug, Clone, Copy)]
@@ -70,13 +72,6 @@ pub fn resolve_anchor(case: &Case) -> Anchor {
     }
 }
 
-/// The region whose state a point takes: the last one strictly containing it.
-pub fn region_at(case: &Case, p: &[f64]) -> Option<usize> {
-    case.regions.iter().rposition(|r| {
-        (0..case.dim as usize).all(|k| r.shape.min[k] < p[k] && p[k] < r.shape.max[k])
-    })
-}
-
 /// Lays the lattice out (the particle count was checked by `Case::validate`).
 pub fn lattice<V: Vector>(case: &Case) -> Result<Lattice<V>, CaseError> {
     let anchor = resolve_anchor(case);
@@ -138,40 +133,4 @@ pub fn lattice<V: Vector>(case: &Case) -> Result<Lattice<V>, CaseError> {
         });
     }
     Ok(Lattice { sites, anchor, dx })
-}
-
-/// Exact area (length in 1D) of the fluid domain owned by each region (the last region
-/// containing a point owns it), from the boxes' edges: a tiling into cells on which one region
-/// owns everything.
-pub fn exact_region_measures(case: &Case) -> Vec<f64> {
-    let d = case.dim as usize;
-    let mut edges: Vec<Vec<f64>> = (0..d)
-        .map(|k| {
-            let (lo, hi) = (case.domain.min[k], case.domain.max[k]);
-            let mut e = vec![lo, hi];
-            for r in &case.regions {
-                for f in [r.shape.min[k], r.shape.max[k]] {
-                    if f > lo && f < hi {
-                        e.push(f);
-                    }
-                }
-            }
-            e.sort_by(f64::total_cmp);
-            e.dedup();
-            e
-        })
-        .collect();
-    if d == 1 {
-        edges.push(vec![0.0, 1.0]);
-    }
-    let mut out = vec![0.0; case.regions.len()];
-    for wx in edges[0].windows(2) {
-        for wy in edges[1].windows(2) {
-            let mid = [0.5 * (wx[0] + wx[1]), 0.5 * (wy[0] + wy[1])];
-            if let Some(r) = region_at(case, &mid[..d]) {
-                out[r] += (wx[1] - wx[0]) * (wy[1] - wy[0]);
-            }
-        }
-    }
-    out
 }

@@ -1,5 +1,7 @@
 //! Case files: TOML read with serde (unknown keys rejected), `--set key=value` overrides, and
 //! one validation pass whose messages name the file, the key, the value and what is allowed.
+//! What the reader itself refuses (a value of the wrong type, a key unknown or missing) is
+//! told the same way, with the dotted key (`phase[0].gamma`) and its line and column (`keys`).
 
 use std::path::{Path, PathBuf};
 
@@ -7,6 +9,7 @@ use serde::Deserialize;
 
 use crate::sph::params::{self, FieldValue, SchemeParams};
 
+mod keys;
 mod regions;
 pub use regions::{box_energy, exact_region_measures, region_at};
 
@@ -27,8 +30,14 @@ pub enum CaseError {
         col: usize,
         message: String,
     },
-    #[error("{file}: {message}")]
-    Schema { file: String, message: String },
+    /// A value of the wrong type, a key the case file does not know, or one it lacks.
+    /// `place` is the file with the line and column where known.
+    #[error("{place}: {message}")]
+    Key {
+        place: String,
+        key: String,
+        message: String,
+    },
     #[error("{file}: {key} = {value}: {allowed}")]
     Invalid {
         file: String,
@@ -264,18 +273,18 @@ impl Case {
 
     /// Parses case text (`file` names it in messages).
     pub fn from_toml(text: &str, file: &str, overrides: &[String]) -> Result<Case, CaseError> {
-        // Parse the text as written first, so that errors carry a line and column.
-        let mut case: Case = toml::from_str(text).map_err(|e| syntax_error(text, file, &e))?;
+        // Read the text as written first, so that errors carry a line and column.
+        let de = toml::Deserializer::parse(text).map_err(|e| syntax_error(text, file, &e))?;
+        let table = || toml::from_str::<toml::Table>(text).unwrap_or_default();
+        let mut case: Case = serde_path_to_error::deserialize(de)
+            .map_err(|e| keys::key_error(e, file, Some(text), &table()))?;
         if !overrides.is_empty() {
-            let mut table: toml::Table =
-                toml::from_str(text).map_err(|e| syntax_error(text, file, &e))?;
+            let mut table = table();
             for arg in overrides {
                 apply_override(&mut table, arg)?;
             }
-            case = Case::deserialize(toml::Value::Table(table)).map_err(|e| CaseError::Schema {
-                file: format!("{file} (after --set)"),
-                message: one_line(e.message()),
-            })?;
+            case = serde_path_to_error::deserialize(toml::Value::Table(table.clone()))
+                .map_err(|e| keys::key_error(e, file, None, &table))?;
         }
         case.source = PathBuf::from(file);
         case.validate()?;
@@ -694,15 +703,9 @@ impl Case {
 }
 
 fn syntax_error(text: &str, file: &str, e: &toml::de::Error) -> CaseError {
-    let (line, col) = match e.span() {
-        Some(span) => {
-            let before = &text[..span.start.min(text.len())];
-            let line = before.matches('\n').count() + 1;
-            let col = before.len() - before.rfind('\n').map_or(0, |p| p + 1) + 1;
-            (line, col)
-        }
-        None => (0, 0),
-    };
+    let (line, col) = e
+        .span()
+        .map_or((0, 0), |span| keys::line_col(text, span.start));
     CaseError::Syntax {
         file: file.to_string(),
         line,

@@ -1,5 +1,6 @@
 //! Case files: every shipped case loads; every file of the invalid corpus is rejected with its
-//! named message (the `# expect:` line at its top); `--set` overrides reach the case.
+//! named message (the `# expect:` line at its top; where `# key:` and `# allowed:` lines
+//! follow, the message names that key and says that); `--set` overrides reach the case.
 
 use std::path::Path;
 
@@ -51,6 +52,15 @@ fn invalid_corpus_is_rejected_with_named_messages() {
             "{}: message {err:?} does not contain {expect:?}",
             path.display()
         );
+        for (tag, what) in [("# key: ", "key"), ("# allowed: ", "allowed phrase")] {
+            if let Some(want) = text.lines().find_map(|l| l.strip_prefix(tag)) {
+                assert!(
+                    err.contains(want),
+                    "{}: message {err:?} does not contain the {what} {want:?}",
+                    path.display()
+                );
+            }
+        }
         assert!(
             err.contains(&path.display().to_string()),
             "{err:?} does not name the file"
@@ -61,6 +71,19 @@ fn invalid_corpus_is_rejected_with_named_messages() {
     assert!(
         checked >= 20,
         "the corpus should hold at least 20 files, found {checked}"
+    );
+}
+
+#[test]
+fn type_errors_keep_the_line_and_column() {
+    let path = Path::new("tests/invalid/resolution-float.toml");
+    let e = Case::load(path, &[]).unwrap_err();
+    assert!(matches!(&e, CaseError::Key { key, .. } if key == "resolution.per_unit_length"));
+    assert!(
+        e.to_string().starts_with(
+            "tests/invalid/resolution-float.toml:10:19: resolution.per_unit_length = 50.5: must be a whole number of particles per unit length, from 2 to 1000000"
+        ),
+        "{e}"
     );
 }
 
@@ -96,25 +119,29 @@ fn overrides_reach_the_case() {
 #[test]
 fn bad_overrides_are_named() {
     let path = Path::new("cases/air-air.toml");
-    let e = Case::load(path, &["scheme.alpha_rho".into()])
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("expected key=value"), "{e}");
-    let e = Case::load(path, &["scheme.alpha_rhoo=1".into()])
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("unknown field `alpha_rhoo`"), "{e}");
-    let e = Case::load(path, &["region.7.rho=1".into()])
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("index 7 is past the end of region"), "{e}");
-    let e = Case::load(path, &["scheme.alpha_rho=-3".into()])
-        .unwrap_err()
-        .to_string();
-    assert!(
-        e.contains("scheme.alpha_rho = -3: must lie in [0, 10]"),
-        "{e}"
-    );
+    for (set, expect) in [
+        ("scheme.alpha_rho", "expected key=value"),
+        (
+            "scheme.alpha_rhoo=1",
+            "(after --set): scheme.alpha_rhoo is not a key under [scheme]",
+        ),
+        (
+            "resolution.per_unit_length=1.5",
+            "(after --set): resolution.per_unit_length = 1.5: must be a whole number of particles per unit length, from 2 to 1000000",
+        ),
+        (
+            "phase.0.gamma=\"1.4\"",
+            "phase[0].gamma = \"1.4\": must be a number greater than 1",
+        ),
+        ("region.7.rho=1", "index 7 is past the end of region"),
+        (
+            "scheme.alpha_rho=-3",
+            "scheme.alpha_rho = -3: must lie in [0, 10]",
+        ),
+    ] {
+        let e = Case::load(path, &[set.into()]).unwrap_err().to_string();
+        assert!(e.contains(expect), "--set {set}: {e}");
+    }
 }
 
 #[test]

@@ -1,11 +1,17 @@
 //! Case files: TOML read with serde (unknown keys rejected), `--set key=value` overrides, and
 //! one validation pass whose messages name the file, the key, the value and what is allowed.
+//! What the reader itself refuses (a value of the wrong type, a key unknown or missing) is
+//! told the same way, with the dotted key (`phase[0].gamma`) and its line and column (`keys`).
 
 use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use crate::sph::params::{MassFluxField, SchemeParams};
+use crate::sph::params::{self, FieldValue, SchemeParams};
+
+mod keys;
+mod regions;
+pub use regions::{box_energy, exact_region_measures, region_at};
 
 /// Most particles a case may ask for: about 400 bytes a particle, so 2e7 is 8 GB.
 pub const MAX_PARTICLES: usize = 20_000_000;
@@ -24,8 +30,14 @@ pub enum CaseError {
         col: usize,
         message: String,
     },
-    #[error("{file}: {message}")]
-    Schema { file: String, message: String },
+    /// A value of the wrong type, a key the case file does not know, or one it lacks.
+    /// `place` is the file with the line and column where known.
+    #[error("{place}: {message}")]
+    Key {
+        place: String,
+        key: String,
+        message: String,
+    },
     #[error("{file}: {key} = {value}: {allowed}")]
     Invalid {
         file: String,
@@ -55,8 +67,9 @@ pub struct Case {
     pub phases: Vec<Phase>,
     #[serde(rename = "region")]
     pub regions: Vec<Region>,
+    /// The `[scheme]` section: the live-tunable parameters (`sph::params::FIELDS`).
     #[serde(default)]
-    pub scheme: SchemeSection,
+    pub scheme: SchemeParams,
     #[serde(default)]
     pub kernel: KernelSection,
     pub time: TimeSection,
@@ -133,43 +146,6 @@ pub struct Region {
     pub velocity: Option<Vec<f64>>,
     #[serde(rename = "box")]
     pub shape: BoxShape,
-}
-
-#[derive(Debug, Clone, Deserialize, serde::Serialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct SchemeSection {
-    pub alpha_rho: f64,
-    pub beta_rho: f64,
-    pub alpha_v: f64,
-    pub beta_v: f64,
-    pub alpha_e: f64,
-    pub beta_e: f64,
-    pub mass_flux_in_energy: bool,
-    pub mass_flux_field: MassFluxField,
-    pub grad_h: bool,
-    /// Let the mass flux act between particles of different phases (the scheme as written).
-    /// `false` limits it to pairs of one phase: mass does not diffuse from a liquid into a gas
-    /// across their contact, which keeps stiff liquids from cavitating there (water-air, the
-    /// 2D liquid-gas chamber). Costs nothing.
-    pub mass_flux_between_phases: bool,
-}
-
-impl Default for SchemeSection {
-    fn default() -> Self {
-        let p = SchemeParams::default();
-        SchemeSection {
-            alpha_rho: p.alpha_rho,
-            beta_rho: p.beta_rho,
-            alpha_v: p.alpha_v,
-            beta_v: p.beta_v,
-            alpha_e: p.alpha_e,
-            beta_e: p.beta_e,
-            mass_flux_in_energy: p.mass_flux_in_energy,
-            mass_flux_field: p.mass_flux_field,
-            grad_h: true,
-            mass_flux_between_phases: true,
-        }
-    }
 }
 
 #[derive(Debug, Clone, Deserialize, serde::Serialize)]
@@ -297,18 +273,18 @@ impl Case {
 
     /// Parses case text (`file` names it in messages).
     pub fn from_toml(text: &str, file: &str, overrides: &[String]) -> Result<Case, CaseError> {
-        // Parse the text as written first, so that errors carry a line and column.
-        let mut case: Case = toml::from_str(text).map_err(|e| syntax_error(text, file, &e))?;
+        // Read the text as written first, so that errors carry a line and column.
+        let de = toml::Deserializer::parse(text).map_err(|e| syntax_error(text, file, &e))?;
+        let table = || toml::from_str::<toml::Table>(text).unwrap_or_default();
+        let mut case: Case = serde_path_to_error::deserialize(de)
+            .map_err(|e| keys::key_error(e, file, Some(text), &table()))?;
         if !overrides.is_empty() {
-            let mut table: toml::Table =
-                toml::from_str(text).map_err(|e| syntax_error(text, file, &e))?;
+            let mut table = table();
             for arg in overrides {
                 apply_override(&mut table, arg)?;
             }
-            case = Case::deserialize(toml::Value::Table(table)).map_err(|e| CaseError::Schema {
-                file: format!("{file} (after --set)"),
-                message: one_line(e.message()),
-            })?;
+            case = serde_path_to_error::deserialize(toml::Value::Table(table.clone()))
+                .map_err(|e| keys::key_error(e, file, None, &table))?;
         }
         case.source = PathBuf::from(file);
         case.validate()?;
@@ -343,30 +319,12 @@ impl Case {
 
     /// The live-tunable part of the scheme.
     pub fn params(&self) -> SchemeParams {
-        let s = &self.scheme;
-        SchemeParams {
-            alpha_rho: s.alpha_rho,
-            beta_rho: s.beta_rho,
-            alpha_v: s.alpha_v,
-            beta_v: s.beta_v,
-            alpha_e: s.alpha_e,
-            beta_e: s.beta_e,
-            mass_flux_in_energy: s.mass_flux_in_energy,
-            mass_flux_field: s.mass_flux_field,
-        }
+        self.scheme
     }
 
     /// Writes live parameters back (so a restart keeps the edits).
     pub fn set_params(&mut self, p: &SchemeParams) {
-        let s = &mut self.scheme;
-        s.alpha_rho = p.alpha_rho;
-        s.beta_rho = p.beta_rho;
-        s.alpha_v = p.alpha_v;
-        s.beta_v = p.beta_v;
-        s.alpha_e = p.alpha_e;
-        s.beta_e = p.beta_e;
-        s.mass_flux_in_energy = p.mass_flux_in_energy;
-        s.mass_flux_field = p.mass_flux_field;
+        self.scheme = *p;
     }
 
     /// Index of a phase by name.
@@ -553,16 +511,10 @@ impl Case {
                 ));
             }
         }
-        let s = &self.scheme;
-        for (k, v) in [
-            ("scheme.alpha_rho", s.alpha_rho),
-            ("scheme.beta_rho", s.beta_rho),
-            ("scheme.alpha_v", s.alpha_v),
-            ("scheme.beta_v", s.beta_v),
-            ("scheme.alpha_e", s.alpha_e),
-            ("scheme.beta_e", s.beta_e),
-        ] {
-            self.check_range(k, v, 0.0, SchemeParams::MAX_COEFFICIENT)?;
+        for f in params::FIELDS {
+            if let (Some((lo, hi)), FieldValue::Number(v)) = (f.range(), f.get(&self.scheme)) {
+                self.check_range(&format!("scheme.{}", f.key), v, lo, hi)?;
+            }
         }
         let t = &self.time;
         if !(t.t_end.is_finite() && t.t_end > 0.0) {
@@ -719,7 +671,7 @@ impl Case {
                 ));
             }
         }
-        let energy = crate::sedov::compare::box_energy(self);
+        let energy = box_energy(self);
         if !(energy.is_finite() && energy > 0.0) {
             return Err(self.invalid(
                 "region",
@@ -751,15 +703,9 @@ impl Case {
 }
 
 fn syntax_error(text: &str, file: &str, e: &toml::de::Error) -> CaseError {
-    let (line, col) = match e.span() {
-        Some(span) => {
-            let before = &text[..span.start.min(text.len())];
-            let line = before.matches('\n').count() + 1;
-            let col = before.len() - before.rfind('\n').map_or(0, |p| p + 1) + 1;
-            (line, col)
-        }
-        None => (0, 0),
-    };
+    let (line, col) = e
+        .span()
+        .map_or((0, 0), |span| keys::line_col(text, span.start));
     CaseError::Syntax {
         file: file.to_string(),
         line,

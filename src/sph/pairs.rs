@@ -196,14 +196,14 @@ pub struct Dissipation<L, P> {
 }
 
 impl PairKernel {
-    pub fn new(p: &SchemeParams, flux_across: bool) -> PairKernel {
+    pub fn new(p: &SchemeParams) -> PairKernel {
         PairKernel {
             p: *p,
             flux_on: p.mass_flux_on(),
             visc_on: p.viscosity_on(),
             cond_on: p.conductivity_on(),
             flux_rho: p.mass_flux_field == MassFluxField::Rho,
-            flux_across,
+            flux_across: p.mass_flux_between_phases,
         }
     }
 
@@ -711,16 +711,19 @@ mod tests {
             beta_e: 1.0,
             ..SchemeParams::default()
         };
-        let options: Vec<(&str, SchemeParams, bool)> = vec![
-            ("every term, flux of rho across phases", base, true),
-            ("flux within a phase", base, false),
+        let within = |p: SchemeParams| SchemeParams {
+            mass_flux_between_phases: false,
+            ..p
+        };
+        let options: Vec<(&str, SchemeParams)> = vec![
+            ("every term, flux of rho across phases", base),
+            ("flux within a phase", within(base)),
             (
                 "flux of n",
                 SchemeParams {
                     mass_flux_field: MassFluxField::N,
                     ..base
                 },
-                true,
             ),
             (
                 "no flux",
@@ -729,16 +732,14 @@ mod tests {
                     beta_rho: 0.0,
                     ..base
                 },
-                true,
             ),
             (
                 "no viscosity",
-                SchemeParams {
+                within(SchemeParams {
                     alpha_v: 0.0,
                     beta_v: 0.0,
                     ..base
-                },
-                false,
+                }),
             ),
             (
                 "no conduction",
@@ -747,7 +748,6 @@ mod tests {
                     beta_e: 0.0,
                     ..base
                 },
-                true,
             ),
             (
                 "pressure alone",
@@ -760,12 +760,11 @@ mod tests {
                     beta_e: 0.0,
                     ..base
                 },
-                true,
             ),
         ];
         let vector = vector_lanes("pairs::pair_loop_lanes_match_the_scalar_pairs");
-        for (what, params, across) in options {
-            let kern = PairKernel::new(&params, across);
+        for (what, params) in options {
+            let kern = PairKernel::new(&params);
             for trial in 0..200 {
                 let partners = 4 + trial % 13;
                 let packed: Vec<Packed<DVec2>> = (0..=partners)

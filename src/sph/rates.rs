@@ -32,7 +32,7 @@ macro_rules! fin {
     ($sim:ident, $kick:expr) => {
         Fin {
             kick: $kick,
-            grad_h: $sim.setup.grad_h,
+            grad_h: $sim.params.grad_h,
             cfl: matches!($sim.dt_policy, $crate::sph::simulation::DtPolicy::Cfl(_)),
             flux_rho: $sim.params.mass_flux_field == $crate::sph::params::MassFluxField::Rho,
             flux_energy: $sim.params.mass_flux_in_energy && $sim.params.mass_flux_on(),
@@ -335,7 +335,7 @@ impl<V: Vector> Simulation<V> {
         self.sort_by_cell(ext);
         self.assign_roles();
         self.pack()?;
-        let grad_h = self.setup.grad_h;
+        let grad_h = self.params.grad_h;
         let par = self.par();
         // Without grad-h every Omega stays 1. A pipelined sweep takes the rates as it goes.
         let mode = match kick {

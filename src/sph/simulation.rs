@@ -44,11 +44,8 @@ pub enum DtPolicy {
 #[derive(Debug, Clone)]
 pub struct Setup {
     pub dim: usize,
-    /// Whether the mass flux acts across a contact of two phases.
-    pub mass_flux_between_phases: bool,
     pub dx: f64,
     pub eta: f64,
-    pub grad_h: bool,
     pub anchor: Anchor,
     pub phases: Vec<(String, StiffenedGas)>,
     pub region_names: Vec<String>,
@@ -217,10 +214,8 @@ impl<V: Vector> Simulation<V> {
         };
         let setup = Setup {
             dim,
-            mass_flux_between_phases: case.scheme.mass_flux_between_phases,
             dx,
             eta: case.kernel.eta,
-            grad_h: case.scheme.grad_h,
             anchor,
             phases,
             region_names: case

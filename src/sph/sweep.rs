@@ -738,7 +738,7 @@ impl<V: Vector> Simulation<V> {
             .check();
             let ctx = ChunkCtx {
                 walk,
-                kernel: PairKernel::new(&self.params, self.setup.mass_flux_between_phases),
+                kernel: PairKernel::new(&self.params),
                 bounds: if piped {
                     &self.chunk_bounds
                 } else {

@@ -20,6 +20,15 @@
 //!   are the ones [`Recorder::frames_written`] / [`Recorder::frames_dropped`] report, and the
 //!   [`RecordingSummary`] lists every writer.
 //!
+//! No sink fails silently. Files are written by a sink of our own (`rrdfile`, rerun's encoder
+//! without the SDK's `FileSink`, which only logs a failed write through `re_log`): a failed
+//! write, footer or sync is kept with the OS error and the last frame written whole, and the
+//! file is cut back to that frame (a readable prefix). A `Connect` client that cannot connect
+//! within [`CONNECT_GRACE`] (or by the end of the run), or whose connection is lost,
+//! is an error too, with what the OS says of the address. The caller polls
+//! [`Recorder::take_errors`] (never blocks) to show them as they happen, and
+//! [`RecordingSummary::outcome`] says at the end whether the recording came out whole.
+//!
 //! Each run of the solver is its own recording ([`Recorder::next_run`] on restart), named
 //! `"{case_name} [{params_label}]"`, sent with a blueprint. For a `Save(path)` sink the first
 //! run is written to `path` and run *k* (k >= 2) to a new file beside it, `{stem}-run{k}.{ext}`:
@@ -68,6 +77,8 @@ mod blueprint;
 mod inspect;
 pub use inspect::{Contents, EntityContents, inspect};
 mod encode;
+mod rrdfile;
+pub use rrdfile::{FileReport, FrameRef};
 mod writer;
 
 #[cfg(test)]
@@ -91,6 +102,14 @@ pub const SMALL_QUEUE: usize = 4096;
 /// How long [`Recorder::finish`] and [`Recorder::next_run`] wait for a writer whose sink may
 /// block (`Connect`, `Spawn`) before giving up on it (it is then left behind, detached).
 pub const REMOTE_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// The same for the writer of files and the web viewer's server, which never wait on anyone:
+/// time enough to drain a full queue of large frames onto a slow disk.
+pub const LOCAL_TIMEOUT: Duration = Duration::from_secs(60);
+
+/// How long a `Connect` client may stay unconnected before it is reported as an error (it goes
+/// on trying; frames meanwhile are dropped).
+pub const CONNECT_GRACE: Duration = Duration::from_secs(5);
 
 /// Default gRPC port of Rerun viewers and servers.
 pub const DEFAULT_GRPC_PORT: u16 = 9876;
@@ -265,6 +284,141 @@ pub struct RecordingSummary {
     pub mean_frame_log_ms: f64,
     /// One report per writer; the first is the primary.
     pub sinks: Vec<SinkReport>,
+    /// Every `.rrd` file, complete or not, in order.
+    pub file_reports: Vec<FileReport>,
+    /// What failed that is not a file's own report (a viewer that could not be reached or went
+    /// away, a new run's file that could not be created, a writer that did not finish).
+    pub failures: Vec<SinkFailure>,
+}
+
+/// A sink's error, as the user reads it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct SinkFailure {
+    /// What happened, where, and what to do.
+    pub message: String,
+    /// The last frame the sink took whole before it.
+    pub last_complete_frame: Option<FrameRef>,
+}
+
+/// Whether a recording came out whole.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum OutcomeStatus {
+    /// Every file closed with its footer, every viewer reached.
+    Complete,
+    /// Something was lost: see the reason.
+    Failed,
+}
+
+/// What `summary.json` says of a run's recording.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct RecordingOutcome {
+    /// Complete or failed.
+    pub status: OutcomeStatus,
+    /// The first failure.
+    pub reason: Option<String>,
+    /// The last frame the failed sink (file or viewer) took whole.
+    pub last_complete_frame: Option<FrameRef>,
+    /// Every failure, in order.
+    pub errors: Vec<String>,
+    /// Every file and what became of it.
+    pub files: Vec<FileReport>,
+    /// Frames logged by the primary writer.
+    pub frames_written: u64,
+    /// Frames it dropped (queue full, or viewer not connected).
+    pub frames_dropped: u64,
+}
+
+impl RecordingOutcome {
+    /// A recording whose sinks could not be opened at all.
+    pub fn not_started(reason: String) -> RecordingOutcome {
+        RecordingOutcome {
+            status: OutcomeStatus::Failed,
+            reason: Some(reason.clone()),
+            last_complete_frame: None,
+            errors: vec![reason],
+            files: Vec::new(),
+            frames_written: 0,
+            frames_dropped: 0,
+        }
+    }
+
+    /// True if something was lost.
+    pub fn failed(&self) -> bool {
+        self.status == OutcomeStatus::Failed
+    }
+
+    /// What to print at the end: one line per file written whole, then each error with what
+    /// it left behind.
+    pub fn lines(&self) -> (Vec<String>, Vec<String>) {
+        let mut ok = Vec::new();
+        for f in self.files.iter().filter(|f| f.complete) {
+            ok.push(format!(
+                "recording: {} ({} frames, {} dropped)",
+                f.path.display(),
+                self.frames_written,
+                self.frames_dropped
+            ));
+        }
+        let mut bad = Vec::new();
+        for f in self.files.iter().filter(|f| !f.complete) {
+            let what = f.error.as_deref().unwrap_or("not closed");
+            let held = match f.last_complete_frame {
+                Some(fr) => format!("frames up to step {} (t = {:.4e})", fr.step, fr.t),
+                None => "no complete frame".to_owned(),
+            };
+            bad.push(format!(
+                "recording FAILED: {what}\n  {} holds {held} and no footer: `rerun` opens it, \
+                 `rerun rrd verify` reports it incomplete",
+                f.path.display()
+            ));
+        }
+        let file_errors: Vec<&str> = self
+            .files
+            .iter()
+            .filter_map(|f| f.error.as_deref())
+            .collect();
+        for e in &self.errors {
+            if !file_errors.iter().any(|fe| e.starts_with(fe)) {
+                bad.push(format!("recording FAILED: {e}"));
+            }
+        }
+        (ok, bad)
+    }
+}
+
+impl RecordingSummary {
+    /// The outcome for `summary.json` and the final messages.
+    pub fn outcome(&self) -> RecordingOutcome {
+        let mut failed: Vec<SinkFailure> = self
+            .file_reports
+            .iter()
+            .filter_map(|f| {
+                f.error.as_ref().map(|e| SinkFailure {
+                    message: e.clone(),
+                    last_complete_frame: f.last_complete_frame,
+                })
+            })
+            .collect();
+        failed.extend(self.failures.iter().cloned());
+        let incomplete = self.file_reports.iter().any(|f| !f.complete);
+        let first = failed.first();
+        RecordingOutcome {
+            status: if failed.is_empty() && !incomplete {
+                OutcomeStatus::Complete
+            } else {
+                OutcomeStatus::Failed
+            },
+            reason: first
+                .map(|f| f.message.clone())
+                .or_else(|| incomplete.then(|| "a file was not closed".to_owned())),
+            last_complete_frame: first.and_then(|f| f.last_complete_frame),
+            errors: failed.iter().map(|f| f.message.clone()).collect(),
+            files: self.file_reports.clone(),
+            frames_written: self.frames_written,
+            frames_dropped: self.frames_dropped,
+        }
+    }
 }
 
 /// Errors of the recorder.
@@ -284,7 +438,9 @@ pub enum RecordingError {
     #[error("could not spawn the Rerun viewer: {0}")]
     Spawn(String),
     /// A port is taken.
-    #[error("cannot use port {port} for the {what}: {reason} (pick another port)")]
+    #[error(
+        "cannot use port {port} for the {what}: {reason} (pick another with {flag} PORT, or stop what listens there)"
+    )]
     Port {
         /// What the port was for.
         what: &'static str,
@@ -292,6 +448,8 @@ pub enum RecordingError {
         port: u16,
         /// Why.
         reason: String,
+        /// The command-line option that sets it.
+        flag: &'static str,
     },
     /// The web viewer could not be started.
     #[error("could not start the web viewer: {0}")]
@@ -310,7 +468,9 @@ pub enum RecordingError {
         reason: String,
     },
     /// A recording file could not be created.
-    #[error("cannot write recording file {path}: {reason}")]
+    #[error(
+        "cannot write {path}: {reason} (record to a folder you can write to with --save FILE.rrd)"
+    )]
     File {
         /// The file.
         path: PathBuf,
@@ -356,9 +516,7 @@ impl WriterHandle {
         if self.may_block {
             REMOTE_TIMEOUT
         } else {
-            // A file or in-process server never blocks for good; just do not hang for ever
-            // should the SDK misbehave.
-            Duration::from_secs(600)
+            LOCAL_TIMEOUT
         }
     }
 }
@@ -370,6 +528,8 @@ pub struct Recorder {
     run: u32,
     files: Vec<PathBuf>,
     web: Option<WebServers>,
+    /// The counters of writers already finished (for [`Recorder::close`]).
+    closed: Vec<Arc<Stats>>,
 }
 
 impl Recorder {
@@ -396,7 +556,7 @@ impl Recorder {
                     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
                         std::fs::create_dir_all(dir).map_err(|e| RecordingError::File {
                             path: path.clone(),
-                            reason: e.to_string(),
+                            reason: format!("cannot create its folder {}: {e}", dir.display()),
                         })?;
                     }
                     local.push(Target::File(path.clone()));
@@ -454,6 +614,7 @@ impl Recorder {
             run: 1,
             files: Vec::new(),
             web,
+            closed: Vec::new(),
         };
         for cfg in configs {
             let label = cfg.label.clone();
@@ -594,18 +755,24 @@ impl Recorder {
             match rx.recv_timeout(w.timeout()) {
                 Ok(Ok(files)) => self.files.extend(files),
                 Ok(Err(err)) => {
-                    w.error = Some(err.to_string());
+                    w.error.get_or_insert_with(|| err.to_string());
                     if i == 0 {
                         first_err.get_or_insert(err);
                     }
                 }
                 Err(_) => {
+                    let reason = format!(
+                        "did not finish the previous run within {} s; left detached",
+                        w.timeout().as_secs()
+                    );
                     w.abandoned = true;
-                    w.error = Some("did not finish the previous run in time".to_owned());
+                    w.stats
+                        .record_failure(format!("recording writer {}: {reason}", w.label));
+                    w.error.get_or_insert_with(|| reason.clone());
                     if i == 0 {
                         first_err.get_or_insert(RecordingError::Writer {
                             label: w.label.clone(),
-                            reason: "did not finish the previous run in time".to_owned(),
+                            reason,
                         });
                     }
                 }
@@ -617,14 +784,59 @@ impl Recorder {
         }
     }
 
+    /// Errors of the sinks not yet asked for, one line each saying what failed, where and what
+    /// to do (a file that could not be written, a viewer that cannot be reached or went away).
+    /// Never blocks; the solver goes on whatever they say.
+    pub fn take_errors(&self) -> Vec<String> {
+        self.writers
+            .iter()
+            .flat_map(|w| w.stats.take_new_errors())
+            .collect()
+    }
+
+    /// The sinks' problem now, if any (the newest of the writers' current errors).
+    pub fn error(&self) -> Option<String> {
+        self.writers.iter().find_map(|w| w.stats.current_error())
+    }
+
     /// Drains the queues, flushes, and closes every stream so each `.rrd` gets its footer; then
-    /// stops the web viewer and gRPC server. Blocks until the files are complete (a writer whose
-    /// sink may block is given up after [`REMOTE_TIMEOUT`]).
+    /// stops the web viewer and gRPC server. Blocks until the files are complete (a writer is
+    /// given up after [`REMOTE_TIMEOUT`] or [`LOCAL_TIMEOUT`]). What went wrong is in the
+    /// summary ([`RecordingSummary::outcome`]).
     pub fn finish(mut self) -> Result<RecordingSummary, RecordingError> {
-        let reports = self.finish_writers();
+        let summary = self.close();
         self.web = None;
+        summary
+    }
+
+    /// [`Recorder::finish`] without stopping the web viewer: the files are complete when this
+    /// returns, the viewer keeps what it was sent until the recorder is dropped. Later frames
+    /// are dropped; a second call returns an empty summary.
+    pub fn close(&mut self) -> Result<RecordingSummary, RecordingError> {
+        let reports = self.finish_writers();
         let primary = reports.first().cloned().ok_or(RecordingError::NoSinks)?;
-        let summary = RecordingSummary {
+        let mut file_reports = Vec::new();
+        let mut failures = Vec::new();
+        for stats in self.closed.drain(..) {
+            file_reports.extend(stats.file_reports());
+            failures.extend(stats.failures());
+        }
+        // Files a writer left open (it did not finish in time) are incomplete.
+        for f in &self.files {
+            if !file_reports.iter().any(|r| &r.path == f) {
+                file_reports.push(FileReport {
+                    path: f.clone(),
+                    complete: false,
+                    error: Some(format!(
+                        "{} was not closed: its writer did not finish in time",
+                        f.display()
+                    )),
+                    last_complete_frame: None,
+                    bytes: std::fs::metadata(f).map_or(0, |m| m.len()),
+                });
+            }
+        }
+        Ok(RecordingSummary {
             files: std::mem::take(&mut self.files),
             runs: self.run,
             frames_written: primary.frames_written,
@@ -632,16 +844,9 @@ impl Recorder {
             messages_dropped: primary.messages_dropped,
             mean_frame_log_ms: primary.mean_frame_log_ms,
             sinks: reports,
-        };
-        if let Some(err) = &primary.error
-            && !primary.finished
-        {
-            return Err(RecordingError::Writer {
-                label: primary.label,
-                reason: err.clone(),
-            });
-        }
-        Ok(summary)
+            file_reports,
+            failures,
+        })
     }
 
     fn finish_writers(&mut self) -> Vec<SinkReport> {
@@ -655,32 +860,35 @@ impl Recorder {
                 waits.push((i, done_rx));
             }
         }
-        let deadline_of = |w: &WriterHandle| Instant::now() + w.timeout();
         let mut finished = vec![false; self.writers.len()];
         for (i, rx) in waits {
             let w = &mut self.writers[i];
-            let deadline = deadline_of(w);
-            match rx.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
-                Ok(done) => {
+            match rx.recv_timeout(w.timeout()) {
+                Ok(WriterDone) => {
                     finished[i] = true;
-                    if let Some(e) = done.error {
-                        w.error = Some(e);
-                    }
                     if let Some(t) = w.thread.take() {
                         let _ = t.join();
                     }
                 }
                 Err(RecvTimeoutError::Timeout) => {
+                    let reason = format!(
+                        "did not finish within {} s; left detached",
+                        w.timeout().as_secs()
+                    );
                     w.abandoned = true;
-                    w.error
-                        .get_or_insert_with(|| "did not finish in time; left detached".to_owned());
+                    w.stats
+                        .record_failure(format!("recording writer {}: {reason}", w.label));
+                    w.error.get_or_insert(reason);
                 }
                 Err(RecvTimeoutError::Disconnected) => {
                     // The thread ended without answering: it panicked or had already stopped.
                     if let Some(t) = w.thread.take()
                         && t.join().is_err()
                     {
-                        w.error = Some("writer thread panicked".to_owned());
+                        let reason = "writer thread panicked".to_owned();
+                        w.stats
+                            .record_failure(format!("recording writer {}: {reason}", w.label));
+                        w.error = Some(reason);
                     }
                     finished[i] = w.error.is_none();
                 }
@@ -690,10 +898,19 @@ impl Recorder {
             .writers
             .iter()
             .zip(finished)
-            .map(|(w, finished)| w.stats.report(&w.label, finished, w.error.clone()))
+            .map(|(w, finished)| {
+                let error = w.error.clone().or_else(|| {
+                    w.stats
+                        .file_reports()
+                        .into_iter()
+                        .find_map(|f| f.error)
+                        .or_else(|| w.stats.failures().first().map(|f| f.message.clone()))
+                });
+                w.stats.report(&w.label, finished, error)
+            })
             .collect();
         // Dropping the senders lets abandoned writers end on their own if they ever unblock.
-        self.writers.clear();
+        self.closed.extend(self.writers.drain(..).map(|w| w.stats));
         reports
     }
 }
@@ -725,7 +942,10 @@ pub fn run_file_path(base: &Path, run: u32) -> PathBuf {
     base.with_file_name(name)
 }
 
-fn port_free(what: &'static str, port: u16) -> Result<(), RecordingError> {
+const GRPC_WHAT: &str = "gRPC server of the web viewer";
+const GRPC_FLAG: &str = "--grpc-port";
+
+fn port_free(what: &'static str, flag: &'static str, port: u16) -> Result<(), RecordingError> {
     match TcpListener::bind(("0.0.0.0", port)) {
         Ok(listener) => {
             drop(listener);
@@ -735,6 +955,7 @@ fn port_free(what: &'static str, port: u16) -> Result<(), RecordingError> {
             what,
             port,
             reason: e.to_string(),
+            flag,
         }),
     }
 }
@@ -742,14 +963,15 @@ fn port_free(what: &'static str, port: u16) -> Result<(), RecordingError> {
 fn start_web(web_port: u16, grpc_port: u16) -> Result<WebServers, RecordingError> {
     if grpc_port == 0 {
         return Err(RecordingError::Port {
-            what: "gRPC server of the web viewer",
+            what: GRPC_WHAT,
             port: 0,
             reason: "a fixed port is needed so the web viewer can find it".to_owned(),
+            flag: GRPC_FLAG,
         });
     }
-    port_free("gRPC server of the web viewer", grpc_port)?;
+    port_free(GRPC_WHAT, GRPC_FLAG, grpc_port)?;
     if web_port != 0 {
-        port_free("web viewer", web_port)?;
+        port_free("web viewer", "--web-port", web_port)?;
     }
     let grpc = GrpcServerSink::new(
         "0.0.0.0",
@@ -760,9 +982,10 @@ fn start_web(web_port: u16, grpc_port: u16) -> Result<WebServers, RecordingError
         },
     )
     .map_err(|e| RecordingError::Port {
-        what: "gRPC server of the web viewer",
+        what: GRPC_WHAT,
         port: grpc_port,
         reason: e.to_string(),
+        flag: GRPC_FLAG,
     })?;
     // The server binds on its own thread: wait until it accepts connections, so a failure shows
     // here and the URL handed out works at once.
@@ -775,9 +998,10 @@ fn start_web(web_port: u16, grpc_port: u16) -> Result<WebServers, RecordingError
     {
         if Instant::now() > deadline {
             return Err(RecordingError::Port {
-                what: "gRPC server of the web viewer",
+                what: GRPC_WHAT,
                 port: grpc_port,
                 reason: "the server did not start listening".to_owned(),
+                flag: GRPC_FLAG,
             });
         }
         std::thread::sleep(Duration::from_millis(10));

@@ -794,6 +794,17 @@ fn connect_without_viewer_does_not_stall_the_file() {
     let d = decode(&path);
     assert!(d.has_footer);
     assert_eq!(d.steps("/plane/rho/xy/particles"), 20);
+    // Not silent: the viewer that was never reached is a failure, in the OS's words.
+    let outcome = s.outcome();
+    assert!(outcome.failed());
+    assert!(
+        outcome.errors[0].contains(&format!(
+            "cannot connect: 127.0.0.1:{port}: Connection refused (os error 111)"
+        )),
+        "{:?}",
+        outcome.errors
+    );
+    assert!(outcome.files[0].complete, "the file beside it is whole");
 }
 
 #[test]
@@ -837,6 +848,7 @@ fn connect_streams_to_a_listening_server() {
     assert!(s.sinks[0].finished);
     assert_eq!(s.frames_written + s.frames_dropped, before + 5);
     assert!(s.frames_written >= 6, "{s:?}");
+    assert!(!s.outcome().failed(), "{:?}", s.outcome());
     server.finish().unwrap();
 }
 

@@ -6,12 +6,18 @@ use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TrySendError};
 use std::time::{Duration, Instant};
 
+use std::sync::Mutex;
+
 use rerun::RecordingStream;
 use rerun::grpc_server::GrpcServerSink;
-use rerun::sink::{FileSink, GrpcSink, GrpcSinkConnectionState, LogSink, SinkFlushError};
+use rerun::sink::{GrpcSink, GrpcSinkConnectionState, LogSink, SinkFlushError};
 
+use super::CONNECT_GRACE;
 use super::encode::Encoder;
-use super::{Level, Metrics, ParticleFrame, RecordingError, RunInfo, SinkReport, blueprint};
+use super::rrdfile::{FileReport, FileState, FrameRef, RrdFileSink};
+use super::{
+    Level, Metrics, ParticleFrame, RecordingError, RunInfo, SinkFailure, SinkReport, blueprint,
+};
 
 /// Flush small series at least this often when no frame arrives.
 const FLUSH_INTERVAL: Duration = Duration::from_millis(200);
@@ -53,9 +59,8 @@ pub(super) enum Msg {
     },
 }
 
-pub(super) struct WriterDone {
-    pub error: Option<String>,
-}
+/// The writer's answer to `Finish`: every stream is closed (what went wrong is in `Stats`).
+pub(super) struct WriterDone;
 
 /// Counters shared between the caller and one writer.
 #[derive(Default)]
@@ -66,6 +71,19 @@ pub(super) struct Stats {
     pub frames_dropped: AtomicU64,
     messages_dropped: AtomicU64,
     log_nanos: AtomicU64,
+    /// Errors not yet handed to the caller ([`Stats::take_new_errors`]).
+    new_errors: Mutex<Vec<String>>,
+    /// The sink's problem now, if any (cleared when it goes away: a viewer connects, a new
+    /// run's file opens).
+    current_error: Mutex<Option<String>>,
+    /// Every failure of the session that is not a file's (those are in `files`).
+    failures: Mutex<Vec<SinkFailure>>,
+    /// Every file closed so far, in order.
+    files: Mutex<Vec<FileReport>>,
+}
+
+fn locked<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
 }
 
 impl Stats {
@@ -89,6 +107,43 @@ impl Stats {
                 false
             }
         }
+    }
+
+    /// Records an error: for the caller to show now, and for the summary.
+    fn raise(&self, message: String, last_frame: Option<FrameRef>, file: bool) {
+        locked(&self.new_errors).push(message.clone());
+        *locked(&self.current_error) = Some(message.clone());
+        if !file {
+            locked(&self.failures).push(SinkFailure {
+                message,
+                last_complete_frame: last_frame,
+            });
+        }
+    }
+
+    /// Records a failure the caller reports itself (a new run's file that cannot be opened).
+    pub fn record_failure(&self, message: String) {
+        *locked(&self.current_error) = Some(message.clone());
+        locked(&self.failures).push(SinkFailure {
+            message,
+            last_complete_frame: None,
+        });
+    }
+
+    pub fn take_new_errors(&self) -> Vec<String> {
+        std::mem::take(&mut *locked(&self.new_errors))
+    }
+
+    pub fn current_error(&self) -> Option<String> {
+        locked(&self.current_error).clone()
+    }
+
+    pub fn failures(&self) -> Vec<SinkFailure> {
+        locked(&self.failures).clone()
+    }
+
+    pub fn file_reports(&self) -> Vec<FileReport> {
+        locked(&self.files).clone()
     }
 
     pub fn report(&self, label: &str, finished: bool, error: Option<String>) -> SinkReport {
@@ -135,6 +190,17 @@ struct RunState {
     /// gRPC clients of this stream: nothing is logged unless all are connected, so a missing
     /// viewer can never make `log()` block.
     grpc: Vec<Arc<GrpcSink>>,
+    /// The URLs of `grpc`, for messages.
+    urls: Vec<String>,
+    /// Some client was connected at some point of this run.
+    was_connected: bool,
+    /// The loss of the connection (or the failure to make one) was reported.
+    grpc_reported: bool,
+    opened: Instant,
+    /// This run's files.
+    files: Vec<Arc<FileState>>,
+    /// The last frame logged (for a gRPC client: while it was connected).
+    last_frame: Option<FrameRef>,
     enc: Encoder,
     run: u32,
     may_block: bool,
@@ -165,18 +231,22 @@ fn open_run(
         .with_blueprint(blueprint::build(info));
 
     let mut files = Vec::new();
+    let mut file_states = Vec::new();
     let mut grpc = Vec::new();
+    let mut urls = Vec::new();
     let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
     for target in &cfg.targets {
         match target {
             Target::File(base) => {
                 let path = super::run_file_path(base, run);
-                let sink = FileSink::new(&path).map_err(|e| RecordingError::File {
-                    path: path.clone(),
-                    reason: e.to_string(),
-                })?;
+                let (sink, state) =
+                    RrdFileSink::create(&path).map_err(|e| RecordingError::File {
+                        path: path.clone(),
+                        reason: e.to_string(),
+                    })?;
                 sinks.push(Box::new(sink));
                 files.push(path);
+                file_states.push(state);
             }
             Target::Server(server) => sinks.push(Box::new(Shared(server.clone()))),
             Target::Grpc(url) => {
@@ -184,6 +254,7 @@ fn open_run(
                 let client = Arc::new(GrpcSink::new(uri));
                 sinks.push(Box::new(Shared(client.clone())));
                 grpc.push(client);
+                urls.push(url.clone());
             }
         }
     }
@@ -197,6 +268,12 @@ fn open_run(
         RunState {
             rec,
             grpc,
+            urls,
+            was_connected: false,
+            grpc_reported: false,
+            opened: Instant::now(),
+            files: file_states,
+            last_frame: None,
             enc,
             run,
             may_block: cfg.may_block,
@@ -232,16 +309,75 @@ impl RunState {
         self.last_flush = Instant::now();
     }
 
-    /// Logs a closing message, flushes, and drops the stream (which writes the footer). A stream
-    /// whose viewer is not connected is dropped on a detached thread instead (its gRPC client
-    /// waits seconds for a connection before it gives up, and there is no file to complete).
-    fn close(self, stats: &Stats) -> Option<String> {
+    /// Raises what went wrong since the last look: a file that failed, a gRPC client that
+    /// cannot connect or lost its connection. Each problem is raised once.
+    fn check(&mut self, stats: &Stats) {
+        for f in &self.files {
+            if let Some(e) = f.take_new_error() {
+                stats.raise(format!("{e}{FILE_ADVICE}"), None, true);
+            }
+        }
+        for (g, url) in self.grpc.iter().zip(&self.urls) {
+            match g.status() {
+                GrpcSinkConnectionState::Connected => {
+                    if !self.was_connected && self.grpc_reported {
+                        // It came up after all: the problem is over (the drops are counted).
+                        *locked(&stats.current_error) = None;
+                        self.grpc_reported = false;
+                    }
+                    self.was_connected = true;
+                }
+                GrpcSinkConnectionState::Connecting { .. } => {
+                    if !self.was_connected
+                        && !self.grpc_reported
+                        && self.opened.elapsed() >= CONNECT_GRACE
+                    {
+                        self.grpc_reported = true;
+                        stats.raise(cannot_connect(url), None, false);
+                    }
+                }
+                GrpcSinkConnectionState::Disconnected(why) => {
+                    if !self.grpc_reported {
+                        self.grpc_reported = true;
+                        let how = match why {
+                            Ok(()) => "the viewer closed the connection".to_owned(),
+                            Err(e) => format!("the connection was lost: {e}"),
+                        };
+                        let since = match self.last_frame {
+                            Some(f) => format!("frames after step {} were not sent", f.step),
+                            None => "no frame was sent".to_owned(),
+                        };
+                        stats.raise(
+                            format!(
+                                "recording to the viewer at {url}: {how}; {since} (start the \
+                                 viewer again and restart the run to record to it)"
+                            ),
+                            self.last_frame,
+                            false,
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    /// Logs a closing message, flushes, and drops the stream (which writes the footer), then
+    /// raises whatever failed and files the files' reports. A stream whose viewer is not
+    /// connected is dropped on a detached thread instead (its gRPC client waits seconds for a
+    /// connection before it gives up, and there is no file to complete).
+    fn close(mut self, stats: &Stats) {
+        self.check(stats);
+        if !self.grpc.is_empty() && !self.was_connected && !self.grpc_reported {
+            for url in &self.urls {
+                stats.raise(cannot_connect(url), None, false);
+            }
+        }
         if !self.live() {
             let rec = self.rec;
             let _ = std::thread::Builder::new()
                 .name("sphview-rerun-drop".to_owned())
                 .spawn(move || drop(rec));
-            return None;
+            return;
         }
         let written = stats.frames_written.load(Ordering::Relaxed) - self.frames_at_start;
         let dropped = stats.frames_dropped.load(Ordering::Relaxed) - self.dropped_at_start;
@@ -265,9 +401,69 @@ impl RunState {
         } else {
             self.rec.flush_blocking()
         };
+        // The last handle: the SDK flushes, stops its threads and drops the sinks, and the
+        // file sinks write their footers.
         drop(self.rec);
-        result.err().map(|e| format!("flush failed: {e}"))
+        let mut file_failed = false;
+        for f in &self.files {
+            if let Some(e) = f.take_new_error() {
+                stats.raise(format!("{e}{FILE_ADVICE}"), None, true);
+            }
+            let report = f.report();
+            file_failed |= report.error.is_some();
+            locked(&stats.files).push(report);
+        }
+        if let Err(e) = result
+            && !file_failed
+        {
+            let message = match self.urls.first() {
+                Some(url) => format!(
+                    "recording to the viewer at {url}: the last messages were not delivered: {e}"
+                ),
+                None => format!("recording: the last flush failed: {e}"),
+            };
+            stats.raise(message, self.last_frame, false);
+        }
     }
+}
+
+/// What to do about a file that could not be written.
+const FILE_ADVICE: &str = " (free some space or record elsewhere with --save; fewer frames: \
+     [output] frame_every_steps, fewer fields: [output] fields)";
+
+/// The message for a gRPC client that did not connect, with what the OS says of the address.
+fn cannot_connect(url: &str) -> String {
+    let why = match super::parse_proxy_url(url) {
+        Ok(uri) => probe(&uri.origin.host.to_string(), uri.origin.port),
+        Err(e) => e.to_string(),
+    };
+    format!(
+        "recording to the viewer at {url}: cannot connect: {why}; nothing was sent to it (start \
+         the viewer first, e.g. `rerun`, which listens on port 9876, or leave out --connect)"
+    )
+}
+
+/// Why a TCP connection to `host:port` fails, in the OS's words.
+fn probe(host: &str, port: u16) -> String {
+    use std::net::ToSocketAddrs as _;
+    let host = host.trim_start_matches('[').trim_end_matches(']');
+    let addrs = match (host, port).to_socket_addrs() {
+        Ok(a) => a.collect::<Vec<_>>(),
+        Err(e) => return format!("{host}:{port}: {e}"),
+    };
+    let mut last = format!("{host}:{port}: no address");
+    for a in addrs {
+        match std::net::TcpStream::connect_timeout(&a, Duration::from_millis(300)) {
+            Ok(_) => {
+                return format!(
+                    "{a} accepts connections, but no Rerun gRPC session was established \
+                     (is it a Rerun 0.36 viewer?)"
+                );
+            }
+            Err(e) => last = format!("{a}: {e}"),
+        }
+    }
+    last
 }
 
 pub(super) fn run(
@@ -288,9 +484,11 @@ pub(super) fn run(
         }
     };
     drop(ready);
-    let mut last_error: Option<String> = None;
 
     loop {
+        if let Some(state) = cur.as_mut() {
+            state.check(&stats);
+        }
         let msg = match rx.recv_timeout(FLUSH_INTERVAL) {
             Ok(msg) => msg,
             Err(RecvTimeoutError::Timeout) => {
@@ -318,6 +516,10 @@ pub(super) fn run(
                         state.set_time(frame.step, frame.t);
                         state.enc.log_frame(&state.rec, &frame);
                         state.flush_async();
+                        state.last_frame = Some(FrameRef {
+                            step: frame.step,
+                            t: frame.t,
+                        });
                         stats
                             .log_nanos
                             .fetch_add(t0.elapsed().as_nanos() as u64, Ordering::Relaxed);
@@ -351,29 +553,27 @@ pub(super) fn run(
                 }
             }
             Msg::NextRun { info, run, done } => {
-                if let Some(state) = cur.take()
-                    && let Some(err) = state.close(&stats)
-                {
-                    last_error = Some(err);
+                if let Some(state) = cur.take() {
+                    state.close(&stats);
                 }
                 match open_run(&cfg, &info, run, &stats) {
                     Ok((state, files)) => {
+                        // A new stream on new files: an old run's problem is history now.
+                        *locked(&stats.current_error) = None;
                         cur = Some(state);
                         let _ = done.send(Ok(files));
                     }
                     Err(err) => {
-                        last_error = Some(err.to_string());
+                        stats.record_failure(err.to_string());
                         let _ = done.send(Err(err));
                     }
                 }
             }
             Msg::Finish { done } => {
-                if let Some(state) = cur.take()
-                    && let Some(err) = state.close(&stats)
-                {
-                    last_error = Some(err);
+                if let Some(state) = cur.take() {
+                    state.close(&stats);
                 }
-                let _ = done.send(WriterDone { error: last_error });
+                let _ = done.send(WriterDone);
                 return;
             }
         }

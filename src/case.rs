@@ -273,6 +273,10 @@ impl ValidateSection {
 pub struct OutputSection {
     pub frame_every_steps: i64,
     pub frame_every_ms: i64,
+    /// The fields a recording plots (default: `crate::frames::frame_fields`); fewer make
+    /// smaller recordings.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fields: Option<Vec<String>>,
 }
 
 impl Default for OutputSection {
@@ -280,6 +284,7 @@ impl Default for OutputSection {
         OutputSection {
             frame_every_steps: 20,
             frame_every_ms: 100,
+            fields: None,
         }
     }
 }
@@ -662,6 +667,22 @@ impl Case {
                 o.frame_every_ms,
                 "must be a whole number of milliseconds from 0 to 3600000",
             ));
+        }
+        if let Some(fields) = &o.fields {
+            let known = crate::frames::available_fields(self.dim as usize);
+            let allowed = || format!("a list of one or more of {}", known.join(", "));
+            if fields.is_empty() {
+                return Err(self.invalid("output.fields", "[]", &allowed()));
+            }
+            for (i, f) in fields.iter().enumerate() {
+                if !known.contains(&f.as_str()) || fields[..i].contains(f) {
+                    return Err(self.invalid(
+                        "output.fields",
+                        format!("{fields:?}"),
+                        &format!("{} ({f:?} is unknown or repeated)", allowed()),
+                    ));
+                }
+            }
         }
         Ok(())
     }

@@ -2,7 +2,8 @@
 //! metrics (errors, drift, speed), and the small view the terminal draws. Shared by the TUI's
 //! solver thread and headless recording, so both record the same thing.
 
-use crate::recording::{ExactProfile, Metrics, ParticleFrame, RunInfo};
+use crate::case::Case;
+use crate::recording::{ExactProfile, Metrics, ParticleFrame, RecordingOutcome, RunInfo};
 use crate::sph::{AnySimulation, Snapshot};
 use crate::validation::{self, Exact, FIELDS};
 use crate::worker::View;
@@ -12,8 +13,17 @@ const EXACT_POINTS: usize = 801;
 /// Side of the 2D density raster sent to the terminal.
 const RASTER: usize = 96;
 
-/// The fields a recording plots. In 2D each plotted field repeats every position (about
-/// 0.55 MB a frame at 90,000 particles), so only four are plotted there.
+/// Every field a frame carries (what `[output] fields` may name).
+pub fn available_fields(dim: usize) -> &'static [&'static str] {
+    if dim == 1 {
+        &["rho", "n", "u", "p", "e", "n_minus_nsum"]
+    } else {
+        &["rho", "n", "u", "v", "p", "e", "n_minus_nsum"]
+    }
+}
+
+/// The fields a recording plots by default. In 2D each plotted field repeats every position
+/// (about 0.55 MB a frame at 90,000 particles), so only four are plotted there.
 pub fn frame_fields(dim: usize) -> Vec<String> {
     let f: &[&str] = if dim == 1 {
         &["rho", "u", "p", "e", "n_minus_nsum"]
@@ -24,7 +34,7 @@ pub fn frame_fields(dim: usize) -> Vec<String> {
 }
 
 /// What a recording of a case (with its current parameters) is called and shows.
-pub fn run_info(case: &crate::case::Case) -> RunInfo {
+pub fn run_info(case: &Case) -> RunInfo {
     RunInfo {
         app_id: "sphview".into(),
         case_name: case.name.clone(),
@@ -36,7 +46,11 @@ pub fn run_info(case: &crate::case::Case) -> RunInfo {
         ),
         dim: case.dim,
         has_exact: case.reference.kind == crate::case::ReferenceKind::Exact,
-        fields: frame_fields(case.dim as usize),
+        fields: case
+            .output
+            .fields
+            .clone()
+            .unwrap_or_else(|| frame_fields(case.dim as usize)),
     }
 }
 
@@ -206,26 +220,35 @@ pub fn view(s: &Snapshot, exact: Option<&Exact>, dx: f64) -> View {
 }
 
 /// Records a headless run: frames at the case's cadence, metrics with each, the end state.
+/// Sink errors are printed as they happen; the recording is closed before the outputs are
+/// written, so that `summary.json` says how it came out.
 pub struct RecordObserver {
     pub recorder: crate::recording::Recorder,
+    /// How the recording came out, once closed.
+    pub outcome: Option<RecordingOutcome>,
+    case: Case,
     dx: f64,
     scaled: bool,
     every_steps: u64,
     every: std::time::Duration,
     last: Option<(u64, std::time::Instant)>,
     started: std::time::Instant,
+    watch: FitWatch,
 }
 
 impl RecordObserver {
-    pub fn new(recorder: crate::recording::Recorder, case: &crate::case::Case) -> RecordObserver {
+    pub fn new(recorder: crate::recording::Recorder, case: &Case) -> RecordObserver {
         RecordObserver {
             recorder,
+            outcome: None,
+            case: case.clone(),
             dx: case.dx(),
             scaled: case.validate.scaled,
             every_steps: case.output.frame_every_steps as u64,
             every: std::time::Duration::from_millis(case.output.frame_every_ms as u64),
             last: None,
             started: std::time::Instant::now(),
+            watch: FitWatch::default(),
         }
     }
 
@@ -237,10 +260,34 @@ impl RecordObserver {
         let speed = sim.steps() as f64 / self.started.elapsed().as_secs_f64().max(1e-9);
         self.recorder.metrics(metrics(sim, l1, speed));
         self.last = Some((sim.steps(), std::time::Instant::now()));
+        for e in self.recorder.take_errors() {
+            eprintln!("error: {e}; the run goes on");
+        }
+        if self.recorder.error().is_none()
+            && let Some(w) = self.watch.after_frame(
+                sim.time(),
+                sim.t_end(),
+                self.recorder.files().last().map(|p| p.as_path()),
+            )
+        {
+            eprintln!("warning: {w}");
+        }
     }
 }
 
 impl crate::headless::Observer for RecordObserver {
+    fn on_start(&mut self, sim: &AnySimulation) {
+        if let Some(w) = preflight(
+            &self.case,
+            sim.len(),
+            sim.time(),
+            sim.dt_next(),
+            self.recorder.files(),
+        ) {
+            eprintln!("warning: {w}");
+        }
+    }
+
     fn on_step(&mut self, sim: &mut AnySimulation, exact: Option<&Exact>) {
         let due = match self.last {
             None => true,
@@ -269,4 +316,229 @@ impl crate::headless::Observer for RecordObserver {
         self.recorder
             .text(sim.steps(), sim.time(), level, message.to_string());
     }
+
+    fn recording(&mut self) -> Option<RecordingOutcome> {
+        let outcome = match self.recorder.close() {
+            Ok(s) => s.outcome(),
+            Err(e) => RecordingOutcome::not_started(e.to_string()),
+        };
+        self.outcome = Some(outcome.clone());
+        Some(outcome)
+    }
+}
+
+/// A headless run whose recording could not be started: nothing to record, but
+/// `summary.json` says why.
+pub struct FailedRecording(pub RecordingOutcome);
+
+impl crate::headless::Observer for FailedRecording {
+    fn on_step(&mut self, _sim: &mut AnySimulation, _exact: Option<&Exact>) {}
+    fn recording(&mut self) -> Option<RecordingOutcome> {
+        Some(self.0.clone())
+    }
+}
+
+// ---------------------------------------------------------------- will the recording fit?
+
+/// Bytes an `.rrd` frame takes on disk per particle and plotted field (positions, colours and
+/// values, LZ4-compressed), `[1D, 2D]`, and the bytes a frame takes whatever its particles
+/// (exact profiles, axis plots, colour bars, metrics). Measured here: a frame's size (file size
+/// over frames, a frame every 10 or 20 steps through the whole run) against its particles is a
+/// line through the air-air tube at 416 and 1616 particles (32.7 and 72.7 kB, 5 fields) and the
+/// chamber at 22,801 and 90,000 (0.65 and 2.49 MB, 4 fields).
+pub const BYTES_PER_PARTICLE_FIELD: [f64; 2] = [6.7, 6.9];
+/// See [`BYTES_PER_PARTICLE_FIELD`].
+pub const BYTES_PER_FRAME: [f64; 2] = [19_000.0, 21_000.0];
+
+/// What a run's recording should take on disk.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SizeEstimate {
+    pub particles: usize,
+    pub frames: u64,
+    pub fields: usize,
+    pub bytes: f64,
+}
+
+/// The size of a run's recording from `t` on, at time step `dt`: particles x frames x bytes
+/// per particle-frame. Frames are counted from `[output] frame_every_steps` alone (a run slower
+/// than `frame_every_ms` a frame takes as many; a faster one, fewer).
+pub fn estimate(case: &Case, particles: usize, t: f64, dt: f64) -> SizeEstimate {
+    let dim = usize::from(case.dim >= 2);
+    let steps = if dt > 0.0 && dt.is_finite() {
+        ((case.time.t_end - t) / dt).ceil().clamp(0.0, 1e12)
+    } else {
+        0.0
+    };
+    let every = case.output.frame_every_steps.max(1) as f64;
+    // The first frame, one per `every` steps, and the last.
+    let frames = (steps / every).ceil() as u64 + 1;
+    let fields = run_info(case).fields.len();
+    let per_frame =
+        particles as f64 * fields as f64 * BYTES_PER_PARTICLE_FIELD[dim] + BYTES_PER_FRAME[dim];
+    SizeEstimate {
+        particles,
+        frames,
+        fields,
+        bytes: frames as f64 * per_frame,
+    }
+}
+
+/// Room for a file on disk.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Room {
+    pub bytes: u64,
+    /// What limits it, e.g. `the free space in runs`.
+    pub what: String,
+    /// A limit on each file's size (`ulimit -f`), not the space left on the disk.
+    pub per_file: bool,
+}
+
+/// Room for a file at `path`: the free space of its folder (the nearest one that exists) to
+/// unprivileged users, or this process's file size limit (`ulimit -f`) if that is less.
+pub fn room_for(path: &std::path::Path) -> Option<Room> {
+    let mut dir = path.parent().map(std::path::Path::to_path_buf);
+    while let Some(d) = &dir {
+        if d.as_os_str().is_empty() {
+            dir = Some(".".into());
+            break;
+        }
+        if d.is_dir() {
+            break;
+        }
+        dir = d.parent().map(std::path::Path::to_path_buf);
+    }
+    let dir = dir.unwrap_or_else(|| ".".into());
+    let c = std::ffi::CString::new(dir.as_os_str().as_encoded_bytes()).ok()?;
+    // SAFETY: a valid C string and a zeroed struct for statvfs to fill.
+    let free = unsafe {
+        let mut st: libc::statvfs = std::mem::zeroed();
+        (libc::statvfs(c.as_ptr(), &mut st) == 0).then(|| st.f_bavail as u64 * st.f_frsize as u64)
+    };
+    // SAFETY: getrlimit fills the struct it is given.
+    let limit = unsafe {
+        let mut rl: libc::rlimit = std::mem::zeroed();
+        (libc::getrlimit(libc::RLIMIT_FSIZE, &mut rl) == 0 && rl.rlim_cur != libc::RLIM_INFINITY)
+            .then_some(rl.rlim_cur as u64)
+    };
+    match (free, limit) {
+        (_, Some(l)) if free.is_none_or(|f| l < f) => Some(Room {
+            bytes: l,
+            what: "the file size limit of this process (ulimit -f)".to_owned(),
+            per_file: true,
+        }),
+        (Some(f), _) => Some(Room {
+            bytes: f,
+            what: format!("the free space in {}", dir.display()),
+            per_file: false,
+        }),
+        _ => None,
+    }
+}
+
+/// Watches a run's recording file as it grows, and warns once when, at the rate it has grown
+/// so far, it will not fit: the pre-flight estimate takes the first time step, and a CFL step
+/// can shrink several times as the flow speeds up.
+#[derive(Debug, Default)]
+pub struct FitWatch {
+    start_t: Option<f64>,
+    frames: u32,
+    warned: bool,
+}
+
+impl FitWatch {
+    /// After a frame at simulated time `t` of a run to `t_end` recorded to `file`.
+    pub fn after_frame(
+        &mut self,
+        t: f64,
+        t_end: f64,
+        file: Option<&std::path::Path>,
+    ) -> Option<String> {
+        if self.warned {
+            return None;
+        }
+        let t0 = *self.start_t.get_or_insert(t);
+        self.frames += 1;
+        let done = (t - t0) / (t_end - t0);
+        if self.frames < 3 || !(0.05..1.0).contains(&done) {
+            return None;
+        }
+        let file = file?;
+        let bytes = std::fs::metadata(file).ok()?.len() as f64;
+        let more = bytes * (1.0 - done) / done;
+        let room = room_for(file)?;
+        let left = if room.per_file {
+            (room.bytes as f64 - bytes).max(0.0)
+        } else {
+            room.bytes as f64
+        };
+        if more <= left {
+            return None;
+        }
+        self.warned = true;
+        Some(format!(
+            "at the rate so far the recording {} will not fit: {} written in {:.0} % of the run, \
+             about {} more to come, but {} leaves {}. Record fewer frames ([output] \
+             frame_every_steps) or fewer fields ([output] fields), or record elsewhere (--save)",
+            file.display(),
+            mb(bytes),
+            done * 100.0,
+            mb(more),
+            room.what,
+            mb(left)
+        ))
+    }
+}
+
+fn mb(bytes: f64) -> String {
+    if bytes >= 1e9 {
+        format!("{:.1} GB", bytes / 1e9)
+    } else {
+        format!("{:.1} MB", bytes / 1e6)
+    }
+}
+
+/// A warning, before a run starts, when its recording to `files` will not fit, saying what to
+/// change; `None` when it fits (or nothing can be told).
+pub fn preflight(
+    case: &Case,
+    particles: usize,
+    t: f64,
+    dt: f64,
+    files: &[std::path::PathBuf],
+) -> Option<String> {
+    let est = estimate(case, particles, t, dt);
+    let file = files.last()?;
+    let Room {
+        bytes: room, what, ..
+    } = room_for(file)?;
+    if est.bytes <= room as f64 {
+        return None;
+    }
+    let every = case.output.frame_every_steps;
+    let factor = est.bytes / room.max(1) as f64;
+    let fewer_frames = (every as f64 * factor * 1.25).ceil().min(1e6) as i64;
+    let one_field = est.bytes / est.fields.max(1) as f64;
+    let lighter = if est.fields > 1 {
+        format!(
+            ", or plot fewer fields ([output] fields = [\"rho\"] takes about {} of the {} \
+             fields' {})",
+            mb(one_field),
+            est.fields,
+            mb(est.bytes)
+        )
+    } else {
+        String::new()
+    };
+    Some(format!(
+        "the recording {} will not fit: it should take about {} ({} particles x {} frames x {} \
+         fields), but {what} is {}. Record fewer frames ([output] frame_every_steps = {every} now; \
+         {fewer_frames} would fit){lighter}, or record elsewhere (--save). The run goes on; a \
+         failed write will be reported",
+        file.display(),
+        mb(est.bytes),
+        est.particles,
+        est.frames,
+        est.fields,
+        mb(room as f64)
+    ))
 }

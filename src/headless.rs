@@ -11,6 +11,7 @@ use serde::Serialize;
 
 use crate::case::{Case, ReferenceKind};
 use crate::grid::{self, GridComparison};
+use crate::recording::RecordingOutcome;
 use crate::sedov::compare::{self as sedov, SedovComparison, SedovReference};
 use crate::sph::{AnySimulation, BlowUp, Drift, SchemeParams, Snapshot, StepInfo};
 use crate::validation::{self, ErrorReport, Exact};
@@ -73,6 +74,9 @@ pub struct Summary {
     pub validation_failures: Vec<String>,
     /// Things worth knowing that did not stop the run (a fixed step past the Courant limit).
     pub warnings: Vec<String>,
+    /// The recording's outcome (none asked for: null): complete, or failed with the reason and
+    /// the last complete frame.
+    pub recording: Option<RecordingOutcome>,
 }
 
 /// The warning a fixed time step deserves once its Courant number passes 1, with a step that
@@ -178,6 +182,8 @@ pub fn grid_compare(s: &Snapshot, g: &GridReference, dx: f64) -> GridComparison 
 
 /// Per-step observer (a recording, for instance); called after every step.
 pub trait Observer {
+    /// Before the first step.
+    fn on_start(&mut self, _sim: &AnySimulation) {}
     fn on_step(&mut self, sim: &mut AnySimulation, exact: Option<&Exact>);
     fn on_end(
         &mut self,
@@ -186,6 +192,10 @@ pub trait Observer {
         _status: Status,
         _message: &str,
     ) {
+    }
+    /// After `on_end`: closes the recording and says how it came out, for `summary.json`.
+    fn recording(&mut self) -> Option<RecordingOutcome> {
+        None
     }
 }
 
@@ -221,6 +231,7 @@ pub fn run(
     let mut blow_up = None;
     let mut warnings = Vec::new();
     let fixed_dt = case.time.dt.is_some();
+    bar.suspend(|| observer.on_start(&sim));
     while !sim.finished() {
         if opts
             .stop
@@ -259,6 +270,7 @@ pub fn run(
         _ => "finished".to_string(),
     };
     observer.on_end(&mut sim, exact.as_ref(), status, &message);
+    let recording = observer.recording();
     let snapshot = sim.snapshot();
     let errors = exact
         .as_ref()
@@ -335,6 +347,7 @@ pub fn run(
         errors,
         conservation_drift: sim.drift(),
         warnings,
+        recording,
     };
     let grid = reference.map(|(g, _)| g);
     let out_dir = match &opts.out_dir {
@@ -342,14 +355,13 @@ pub fn run(
             write_outputs(dir, &summary, &snapshot, exact.as_ref())?;
             if snapshot.dim == 2 {
                 let csv = axis_csv(&snapshot, case.dx(), grid.as_ref());
-                write_atomic(&dir.join("axis.csv"), csv.as_bytes()).map_err(|e| {
-                    anyhow::anyhow!("cannot write {}: {e}", dir.join("axis.csv").display())
-                })?;
+                write_output(&dir.join("axis.csv"), csv.as_bytes())?;
             }
             if let Some(b) = &blast {
-                let path = dir.join("radial.csv");
-                write_atomic(&path, sedov::radial_csv(&snapshot, b).as_bytes())
-                    .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+                write_output(
+                    &dir.join("radial.csv"),
+                    sedov::radial_csv(&snapshot, b).as_bytes(),
+                )?;
             }
             Some(dir.clone())
         }
@@ -514,6 +526,17 @@ pub fn profiles_csv(s: &Snapshot, exact: Option<&Exact>) -> String {
     out
 }
 
+/// An output file or folder that could not be written (exit code 4, as for a recording).
+#[derive(Debug, thiserror::Error)]
+#[error("{0} (choose another folder with --out DIR, or free some space)")]
+pub struct OutputError(pub String);
+
+/// `write_atomic`, its error naming the file.
+fn write_output(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
+    write_atomic(path, bytes)
+        .map_err(|e| OutputError(format!("cannot write {}: {e}", path.display())))
+}
+
 fn write_outputs(
     dir: &Path,
     summary: &Summary,
@@ -521,13 +544,14 @@ fn write_outputs(
     exact: Option<&Exact>,
 ) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| {
-        anyhow::anyhow!("cannot create the output directory {}: {e}", dir.display())
+        OutputError(format!(
+            "cannot create the output directory {}: {e}",
+            dir.display()
+        ))
     })?;
-    write_atomic(&dir.join("profiles.csv"), profiles_csv(s, exact).as_bytes())
-        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", dir.join("profiles.csv").display()))?;
+    write_output(&dir.join("profiles.csv"), profiles_csv(s, exact).as_bytes())?;
     let json = serde_json::to_string_pretty(summary)?;
-    write_atomic(&dir.join("summary.json"), json.as_bytes())
-        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", dir.join("summary.json").display()))?;
+    write_output(&dir.join("summary.json"), json.as_bytes())?;
     Ok(())
 }
 

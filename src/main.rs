@@ -8,9 +8,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use clap::Parser;
 
 use sphview::case::{Case, CaseError};
-use sphview::frames::{self, RecordObserver};
-use sphview::headless::{self, NoObserver, RunOptions, Status};
-use sphview::recording::{Recorder, RecorderOptions, Sink};
+use sphview::frames::{self, FailedRecording, RecordObserver};
+use sphview::headless::{self, NoObserver, OutputError, RunOptions, Status};
+use sphview::recording::{Recorder, RecorderOptions, RecordingError, RecordingOutcome, Sink};
 use sphview::worker;
 
 const EXAMPLES: &str = "\
@@ -31,7 +31,8 @@ Examples:
   sphview bench --quick                     a short speed-against-error ladder into bench/
   sphview bench                             the full ladders (the 2D chamber at 100 per unit takes minutes)
 
-Exit codes: 0 done, 1 a [validate] threshold failed, 2 bad input, 3 blow-up, 130 interrupted.";
+Exit codes: 0 done, 1 a [validate] threshold failed, 2 bad input, 3 blow-up,
+  4 a recording or output file could not be written (the message names it), 130 interrupted.";
 
 /// Explore number-density SPH shock physics: a steerable solver, a terminal UI and Rerun
 /// recordings.
@@ -111,6 +112,11 @@ fn main() -> ExitCode {
             if let Some(ce) = e.downcast_ref::<CaseError>() {
                 eprintln!("error: {ce}");
                 ExitCode::from(2)
+            } else if e.downcast_ref::<RecordingError>().is_some()
+                || e.downcast_ref::<OutputError>().is_some()
+            {
+                eprintln!("error: {e:#}");
+                ExitCode::from(LOST)
             } else {
                 eprintln!("error: {e:#}");
                 ExitCode::from(1)
@@ -118,6 +124,9 @@ fn main() -> ExitCode {
         }
     }
 }
+
+/// Exit code: a recording or an output file could not be written.
+const LOST: u8 = 4;
 
 /// The recording sinks the flags ask for; `default_file` is used when none is named.
 fn sinks(cli: &Cli, default_file: Option<PathBuf>) -> Vec<Sink> {
@@ -168,31 +177,59 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     let worker = worker::spawn(case.clone(), Some(opts))?;
     let ui = sphview::tui::run(&case, &worker);
     let summary = worker.finish();
-    report_recordings(
-        &summary.recordings,
-        summary.frames_written,
-        summary.frames_dropped,
-    );
+    let lost = match &summary.recording {
+        Some(outcome) => report_recording(outcome),
+        None => {
+            report_files(
+                &summary.recordings,
+                summary.frames_written,
+                summary.frames_dropped,
+            );
+            false
+        }
+    };
     if let Some(e) = &summary.error {
         eprintln!("the last run stopped: {e}");
     }
     ui?;
-    Ok(ExitCode::SUCCESS)
+    Ok(if lost {
+        ExitCode::from(LOST)
+    } else {
+        ExitCode::SUCCESS
+    })
 }
 
-fn report_recordings(files: &[PathBuf], written: u64, dropped: u64) {
+fn report_files(files: &[PathBuf], written: u64, dropped: u64) {
     for f in files {
         println!(
             "recording: {} ({written} frames, {dropped} dropped)",
             f.display()
         );
     }
+    open_hint(files);
+}
+
+fn open_hint(files: &[PathBuf]) {
     if let Some(f) = files.first() {
         println!(
             "open it with: rerun {}   (pip install rerun-sdk==0.36.3, or cargo install rerun-cli --version 0.36.3)",
             f.display()
         );
     }
+}
+
+/// Prints what became of the recording (errors on stderr); true if something was lost.
+fn report_recording(outcome: &RecordingOutcome) -> bool {
+    let (ok, bad) = outcome.lines();
+    for l in &ok {
+        println!("{l}");
+    }
+    let files: Vec<PathBuf> = outcome.files.iter().map(|f| f.path.clone()).collect();
+    open_hint(&files);
+    for l in &bad {
+        eprintln!("{l}");
+    }
+    outcome.failed()
 }
 
 fn run_headless(cli: &Cli, case: &Case) -> anyhow::Result<ExitCode> {
@@ -232,42 +269,60 @@ fn run_headless(cli: &Cli, case: &Case) -> anyhow::Result<ExitCode> {
         );
     };
     let sinks = sinks(cli, None);
-    let res = if sinks.is_empty() {
-        let res = headless::run(case, &opts, &mut NoObserver)?;
-        print(&res);
-        res
-    } else {
+    let mut recorder = None;
+    let mut failed_start = None;
+    if !sinks.is_empty() {
         // A headless recording must not lose frames to a full queue: give it room.
         let ropts = RecorderOptions {
             sinks,
             queue_frames: 64,
         };
-        let recorder = Recorder::start(&ropts, &frames::run_info(case))?;
-        let mut obs = RecordObserver::new(recorder, case);
-        if let Some(url) = obs.recorder.web_url() {
-            eprintln!("web viewer: {url}");
-        }
-        let res = headless::run(case, &opts, &mut obs);
-        if let Ok(r) = &res {
-            print(r);
-        }
-        if let Some(url) = obs.recorder.web_url()
-            && res.is_ok()
-            && !stop.load(Ordering::Relaxed)
-        {
-            // The viewer lives as long as this process: keep it up until asked to stop.
-            eprintln!("the run is over; the web viewer stays up at {url}: press Ctrl-C to stop");
-            while !stop.load(Ordering::Relaxed) {
-                std::thread::sleep(std::time::Duration::from_millis(100));
+        match Recorder::start(&ropts, &frames::run_info(case)) {
+            Ok(r) => recorder = Some(RecordObserver::new(r, case)),
+            Err(e) => {
+                eprintln!(
+                    "error: {e}\n  the run goes on without a recording; profiles.csv and summary.json are still written"
+                );
+                failed_start = Some(RecordingOutcome::not_started(e.to_string()));
             }
         }
-        let s = obs.recorder.finish()?;
-        report_recordings(&s.files, s.frames_written, s.frames_dropped);
-        res?
+    }
+    if let Some(url) = recorder.as_ref().and_then(|o| o.recorder.web_url()) {
+        eprintln!("web viewer: {url}");
+    }
+    let res = match (&mut recorder, &failed_start) {
+        (Some(obs), _) => headless::run(case, &opts, obs),
+        (None, Some(outcome)) => headless::run(case, &opts, &mut FailedRecording(outcome.clone())),
+        (None, None) => headless::run(case, &opts, &mut NoObserver),
     };
+    if let Ok(r) = &res {
+        print(r);
+    }
+    let outcome = match &res {
+        Ok(r) => r.summary.recording.clone(),
+        Err(_) => recorder
+            .as_ref()
+            .and_then(|o| o.outcome.clone())
+            .or(failed_start),
+    };
+    let lost = outcome.as_ref().is_some_and(report_recording);
+    if let Some(obs) = &recorder
+        && let Some(url) = obs.recorder.web_url()
+        && res.is_ok()
+        && !stop.load(Ordering::Relaxed)
+    {
+        // The viewer lives as long as this process: keep it up until asked to stop.
+        eprintln!("the run is over; the web viewer stays up at {url}: press Ctrl-C to stop");
+        while !stop.load(Ordering::Relaxed) {
+            std::thread::sleep(std::time::Duration::from_millis(100));
+        }
+    }
+    drop(recorder);
+    let res = res?;
     Ok(match res.summary.status {
         Status::BlowUp => ExitCode::from(3),
         Status::Interrupted => ExitCode::from(130),
+        Status::Finished if lost => ExitCode::from(LOST),
         Status::Finished if !res.summary.validation_failures.is_empty() => ExitCode::from(1),
         Status::Finished => ExitCode::SUCCESS,
     })

@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 
 use crate::case::Case;
 use crate::frames;
-use crate::recording::{Level, Recorder, RecorderOptions};
+use crate::recording::{Level, Recorder, RecorderOptions, RecordingOutcome};
 use crate::sph::{AnySimulation, Drift, SchemeParams};
 use crate::validation::{self, Exact};
 
@@ -71,6 +71,9 @@ pub struct Status {
     pub drift: Drift,
     /// Where the recording goes.
     pub recording: Option<String>,
+    /// What keeps the recording from being whole now (a file that cannot be written, a viewer
+    /// that cannot be reached); the solver runs on.
+    pub recording_error: Option<String>,
 }
 
 /// A small picture of the fields for the terminal (a few thousand numbers at most).
@@ -116,6 +119,8 @@ pub struct WorkerSummary {
     pub frames_dropped: u64,
     /// The last error a run stopped with, if any.
     pub error: Option<String>,
+    /// How the recording came out (every error of every sink), if there was one.
+    pub recording: Option<RecordingOutcome>,
 }
 
 /// The UI's side of the solver thread.
@@ -160,6 +165,8 @@ struct Run {
     error: Option<String>,
     finished_reported: bool,
     courant_warned: bool,
+    /// Warns when the recording grows faster than the disk can take.
+    fit: frames::FitWatch,
 }
 
 impl Run {
@@ -173,6 +180,7 @@ impl Run {
             error: None,
             finished_reported: false,
             courant_warned: false,
+            fit: frames::FitWatch::default(),
         })
     }
 }
@@ -239,6 +247,7 @@ pub fn spawn_with_fault(
         }
         None => None,
     };
+    let warning = recorder.as_ref().and_then(|r| fits(&run, r));
     let (control, control_rx) = std::sync::mpsc::sync_channel(CONTROL_QUEUE);
     let (report_tx, reports) = std::sync::mpsc::sync_channel(REPORT_QUEUE);
     let thread = std::thread::Builder::new()
@@ -246,13 +255,20 @@ pub fn spawn_with_fault(
         .spawn(move || {
             let mut w = Worker::new(run, recorder, control_rx, report_tx);
             w.panic_at = panic_at;
-            w.run()
+            w.run(warning)
         })?;
     Ok(WorkerHandle {
         control,
         reports,
         thread: Some(thread),
     })
+}
+
+/// The warning a run deserves when its recording will not fit on disk.
+fn fits(run: &Run, rec: &Recorder) -> Option<String> {
+    let sim = &run.sim;
+    frames::preflight(&run.case, sim.len(), sim.time(), sim.dt_next(), rec.files())
+        .map(|w| format!("warning: {w}"))
 }
 
 struct Worker {
@@ -388,8 +404,10 @@ impl Worker {
         if let Some(rec) = &mut self.recorder {
             let info = frames::run_info(&self.run.case);
             if let Err(e) = rec.next_run(&info) {
-                let msg = format!("recording: could not start a new recording: {e}");
+                let msg = format!("error: recording: could not start a new recording: {e}");
                 self.send(Report::Log(msg));
+            } else if let Some(w) = fits(&self.run, rec) {
+                self.log(Level::Warn, w);
             }
         }
         let msg = format!(
@@ -436,6 +454,13 @@ impl Worker {
         let dx = self.run.case.dx();
         let frame = frames::particle_frame(&snap, self.run.exact.as_ref(), dx);
         rec.try_frame(frame);
+        let file = rec.files().last().map(PathBuf::as_path);
+        let sim = &self.run.sim;
+        let warning = rec
+            .error()
+            .is_none()
+            .then(|| self.run.fit.after_frame(sim.time(), sim.t_end(), file))
+            .flatten();
         let (l1, _) = self.l1(&snap);
         rec.metrics(frames::metrics(&self.run.sim, l1, self.speed.steps_per_s));
         self.last_frame = Some((step, Instant::now()));
@@ -446,6 +471,9 @@ impl Worker {
                 dx,
             )));
             self.last_view = Instant::now();
+        }
+        if let Some(w) = warning {
+            self.log(Level::Warn, format!("warning: {w}"));
         }
     }
 
@@ -471,6 +499,13 @@ impl Worker {
 
     fn send_status(&mut self, snap: Option<&crate::sph::Snapshot>) {
         self.last_status = Instant::now();
+        let errors = self.recorder.as_ref().map(Recorder::take_errors);
+        for e in errors.into_iter().flatten() {
+            self.log(
+                Level::Error,
+                format!("error: {e}; the solver keeps running"),
+            );
+        }
         let (l1, exact_valid) = match snap {
             Some(snap) if self.run.exact.is_some() => self.l1(snap),
             _ => (None, true),
@@ -505,11 +540,12 @@ impl Worker {
                     .map(|p| p.display().to_string())
                     .or_else(|| r.web_url())
             }),
+            recording_error: self.recorder.as_ref().and_then(Recorder::error),
         };
         self.send(Report::Status(status));
     }
 
-    fn run(mut self) -> WorkerSummary {
+    fn run(mut self, warning: Option<String>) -> WorkerSummary {
         if let Some(rec) = &self.recorder {
             let files: Vec<String> = rec
                 .files()
@@ -521,6 +557,9 @@ impl Worker {
                 where_ = format!("{where_} {url}");
             }
             self.send(Report::Log(format!("recording to {}", where_.trim())));
+        }
+        if let Some(w) = warning {
+            self.log(Level::Warn, w);
         }
         loop {
             if !self.drain() {
@@ -583,6 +622,7 @@ impl Worker {
         if let Some(rec) = self.recorder.take() {
             match rec.finish() {
                 Ok(s) => {
+                    summary.recording = Some(s.outcome());
                     summary.recordings = s.files;
                     summary.frames_written = s.frames_written;
                     summary.frames_dropped = s.frames_dropped;

@@ -127,9 +127,19 @@ fn status_spans(app: &App) -> Vec<Span<'static>> {
     };
     let (state, style) = run_state(app, s);
     let sep = || Span::raw("  ");
-    vec![
+    let mut spans = vec![
         Span::styled(state, style.add_modifier(Modifier::BOLD)),
         sep(),
+    ];
+    if s.recording_error.is_some() {
+        // First, where it is never cut off; the message line below says what failed.
+        spans.push(Span::styled(
+            "REC FAILED",
+            Style::new().fg(Color::Red).add_modifier(Modifier::BOLD),
+        ));
+        spans.push(sep());
+    }
+    spans.extend([
         Span::raw(format!("t {} / {}", fmt_num(s.t), fmt_num(s.t_end))),
         sep(),
         Span::raw(format!("step {}", s.step)),
@@ -162,7 +172,8 @@ fn status_spans(app: &App) -> Vec<Span<'static>> {
             fmt_sci(s.drift.mass),
             fmt_sci(s.drift.energy)
         )),
-    ]
+    ]);
+    spans
 }
 
 fn run_state(app: &App, s: &Status) -> (String, Style) {
@@ -205,6 +216,12 @@ fn message_line(app: &App) -> Line<'static> {
     }
     if let Some(e) = app.status().and_then(|s| s.error.as_ref()) {
         return Line::styled(format!("solver stopped: {e}"), Style::new().fg(Color::Red));
+    }
+    if let Some(e) = app.status().and_then(|s| s.recording_error.as_ref()) {
+        return Line::styled(
+            format!("recording failed (the solver runs on): {e}"),
+            Style::new().fg(Color::Red),
+        );
     }
     if let Some(s) = app.status()
         && s.l1.is_some()
@@ -963,6 +980,7 @@ mod tests {
             exact_valid: true,
             drift: Default::default(),
             recording: Some("runs/air-air-test.rrd".into()),
+            recording_error: None,
         }
     }
 

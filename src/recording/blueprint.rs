@@ -1,12 +1,74 @@
 //! The viewer layout sent with each recording.
 
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, OnceLock};
+
+use rerun::StoreKind;
 use rerun::blueprint::{
     Blueprint, ContainerLike, Grid, Horizontal, Spatial2DView, Tabs, TextLogView, TimePanel,
     TimeSeriesView, Vertical,
 };
+use rerun::external::re_log_types::BlueprintActivationCommand;
+use rerun::log::LogMsg;
+use rerun::sink::{CallbackSink, LogSink};
 
-use super::RunInfo;
 use super::encode::sanitize;
+use super::{RecordingError, RunInfo};
+
+/// A layout as the messages that carry it.
+#[derive(Clone)]
+pub(super) struct Messages {
+    pub msgs: Vec<LogMsg>,
+    pub activation: BlueprintActivationCommand,
+}
+
+/// The blueprint of `info`'s layout as messages, for `RecordingStream::send_blueprint`. Made
+/// once per layout and application: the SDK turns a `Blueprint` into messages on a recording
+/// stream of its own whose memory sink holds that same stream, so that stream and its two
+/// threads are never freed (0.36.3: two threads and their memory lost with every
+/// `with_blueprint`, seen as 400 threads after 200 restarts).
+pub(super) fn messages(info: &RunInfo, app_id: &str) -> Result<Messages, RecordingError> {
+    static MADE: OnceLock<Mutex<HashMap<String, Messages>>> = OnceLock::new();
+    let key = format!("{app_id} {} {} {:?}", info.dim, info.has_exact, info.fields);
+    let made = MADE.get_or_init(Default::default);
+    if let Some(m) = made.lock().unwrap_or_else(|e| e.into_inner()).get(&key) {
+        return Ok(m.clone());
+    }
+    let got: Arc<Mutex<Vec<LogMsg>>> = Arc::default();
+    let sink = {
+        let got = got.clone();
+        CallbackSink::new(move |msgs: &[LogMsg]| {
+            got.lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .extend_from_slice(msgs)
+        })
+    };
+    let rerun_err = |e: &dyn std::fmt::Display| RecordingError::Rerun(e.to_string());
+    let app = rerun::ApplicationId::try_new(app_id.to_owned()).map_err(|e| rerun_err(&e))?;
+    let rec = rerun::RecordingStreamBuilder::new(app)
+        .enabled(true)
+        .with_blueprint(build(info))
+        .set_sinks(vec![Box::new(sink) as Box<dyn LogSink>])
+        .map_err(|e| rerun_err(&e))?;
+    rec.flush_blocking().map_err(|e| rerun_err(&e))?;
+    drop(rec);
+    let mut msgs = Vec::new();
+    let mut activation = None;
+    for m in std::mem::take(&mut *got.lock().unwrap_or_else(|e| e.into_inner())) {
+        match m {
+            LogMsg::BlueprintActivationCommand(cmd) => activation = Some(cmd),
+            m if m.store_id().kind() == StoreKind::Blueprint => msgs.push(m),
+            _ => {}
+        }
+    }
+    let activation = activation
+        .ok_or_else(|| RecordingError::Rerun("the blueprint was not activated".to_owned()))?;
+    let m = Messages { msgs, activation };
+    made.lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .insert(key, m.clone());
+    Ok(m)
+}
 
 /// Field views (left) and diagnostics (right):
 ///
@@ -16,7 +78,7 @@ use super::encode::sanitize;
 ///   field, e.g. rho), above tabs with the values along the x semi-axis (`axis/{f}`).
 /// * Both: time series of the L1 errors (if there is an exact solution), of the conservation
 ///   drift, of steps/s and of dt, and the text log. The time panel follows `step`.
-pub(super) fn build(info: &RunInfo) -> Blueprint {
+fn build(info: &RunInfo) -> Blueprint {
     let mut names: Vec<(String, String)> = Vec::new();
     for f in &info.fields {
         let p = sanitize(f);

@@ -223,12 +223,12 @@ fn open_run(
     } else {
         info.app_id.clone()
     };
+    let layout = blueprint::messages(info, &app_id)?;
     let app_id = rerun::ApplicationId::try_new(app_id.clone())
         .map_err(|e| RecordingError::Rerun(format!("invalid application id {app_id:?}: {e}")))?;
     let builder = rerun::RecordingStreamBuilder::new(app_id)
         .enabled(true)
-        .recording_name(info.recording_name())
-        .with_blueprint(blueprint::build(info));
+        .recording_name(info.recording_name());
 
     let mut files = Vec::new();
     let mut file_states = Vec::new();
@@ -261,6 +261,7 @@ fn open_run(
     let rec = builder
         .set_sinks(sinks)
         .map_err(|e| RecordingError::Rerun(e.to_string()))?;
+    rec.send_blueprint(layout.msgs, layout.activation);
 
     let enc = Encoder::new(info);
     enc.log_run_header(&rec, info, run);

@@ -54,6 +54,7 @@ fn headless_run_writes_profiles_and_summary() {
         assert!(summary.get(key).is_some(), "summary.json lacks {key}");
     }
     assert_eq!(summary["steps"], 100);
+    assert!(summary["recording"].is_null(), "no recording asked for");
     let leftovers = std::fs::read_dir(&dir)
         .unwrap()
         .flatten()

@@ -8,6 +8,8 @@ use std::process::{Command, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
+mod common;
+
 const COLS: u16 = 140;
 const ROWS: u16 = 45;
 
@@ -35,6 +37,16 @@ fn openpty() -> (OwnedFd, OwnedFd) {
 
 /// Starts the binary with `args` on the terminal `slave`, as its controlling terminal.
 fn spawn_on(slave: &OwnedFd, args: &[std::ffi::OsString]) -> std::process::Child {
+    spawn_limited(slave, args, None)
+}
+
+/// `spawn_on`, with a file size limit of `fsize` bytes (SIGXFSZ ignored, so that a write past
+/// it fails with EFBIG) when given.
+fn spawn_limited(
+    slave: &OwnedFd,
+    args: &[std::ffi::OsString],
+    fsize: Option<u64>,
+) -> std::process::Child {
     let stdio = || Stdio::from(slave.try_clone().unwrap());
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_sphview"));
     cmd.args(args)
@@ -51,6 +63,9 @@ fn spawn_on(slave: &OwnedFd, args: &[std::ffi::OsString]) -> std::process::Child
             Ok(())
         });
     }
+    if let Some(bytes) = fsize {
+        common::limit_file_size(&mut cmd, bytes);
+    }
     cmd.spawn().expect("starts")
 }
 
@@ -61,6 +76,47 @@ struct Screen {
 }
 
 impl Screen {
+    /// The screen of the terminal `master`, read on a thread of its own.
+    fn of(master: &OwnedFd) -> Screen {
+        let (tx, rx) = mpsc::channel();
+        let mut reader = std::fs::File::from(master.try_clone().unwrap());
+        std::thread::spawn(move || {
+            let mut buf = [0u8; 65536];
+            while let Ok(n) = reader.read(&mut buf) {
+                if n == 0 || tx.send(buf[..n].to_vec()).is_err() {
+                    break;
+                }
+            }
+        });
+        Screen {
+            parser: vt100::Parser::new(
+                std::num::NonZeroU16::new(ROWS).unwrap(),
+                std::num::NonZeroU16::new(COLS).unwrap(),
+                0,
+            ),
+            rx,
+            raw: Vec::new(),
+        }
+    }
+
+    /// Waits for `child` to exit, reading the screen meanwhile.
+    fn wait_exit(&mut self, child: &mut std::process::Child) -> std::process::ExitStatus {
+        let end = Instant::now() + Duration::from_secs(30);
+        let status = loop {
+            if let Some(s) = child.try_wait().unwrap() {
+                break s;
+            }
+            assert!(
+                Instant::now() < end,
+                "sphview did not quit; screen:\n{}",
+                self.text()
+            );
+            self.pump(Duration::from_millis(50));
+        };
+        self.pump(Duration::from_millis(200));
+        status
+    }
+
     fn pump(&mut self, wait: Duration) {
         if let Ok(bytes) = self.rx.recv_timeout(wait) {
             self.parser.process(&bytes);
@@ -89,44 +145,30 @@ impl Screen {
     }
 }
 
+/// The TUI on the air-air tube to t = 5 (it runs for a while), with `sets`, recording to `rrd`.
+fn tui_args(sets: &[&str], rrd: &std::path::Path) -> Vec<std::ffi::OsString> {
+    let mut args: Vec<std::ffi::OsString> =
+        ["--case", "cases/air-air.toml", "--set", "time.t_end=5.0"]
+            .iter()
+            .map(|a| a.into())
+            .collect();
+    for s in sets {
+        args.extend(["--set".into(), s.into()]);
+    }
+    args.extend(["--save".into(), rrd.as_os_str().to_owned()]);
+    args
+}
+
 #[test]
 fn tui_steers_the_solver_and_leaves_a_complete_recording() {
     let dir = std::env::temp_dir().join(format!("sphview-e2e-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let rrd = dir.join("e2e.rrd");
     let (master, slave) = openpty();
-    let args: Vec<std::ffi::OsString> = [
-        "--case",
-        "cases/air-air.toml",
-        "--set",
-        "time.t_end=5.0",
-        "--save",
-    ]
-    .iter()
-    .map(|a| a.into())
-    .chain([rrd.clone().into_os_string()])
-    .collect();
+    let args = tui_args(&[], &rrd);
     let mut child = spawn_on(&slave, &args);
-    let (tx, rx) = mpsc::channel();
-    let mut reader = std::fs::File::from(master.try_clone().unwrap());
-    std::thread::spawn(move || {
-        let mut buf = [0u8; 65536];
-        while let Ok(n) = reader.read(&mut buf) {
-            if n == 0 || tx.send(buf[..n].to_vec()).is_err() {
-                break;
-            }
-        }
-    });
+    let mut screen = Screen::of(&master);
     let mut keys = std::fs::File::from(master.try_clone().unwrap());
-    let mut screen = Screen {
-        parser: vt100::Parser::new(
-            std::num::NonZeroU16::new(ROWS).unwrap(),
-            std::num::NonZeroU16::new(COLS).unwrap(),
-            0,
-        ),
-        rx,
-        raw: Vec::new(),
-    };
     let mut press = |k: &str| {
         keys.write_all(k.as_bytes()).unwrap();
         keys.flush().unwrap();
@@ -146,19 +188,7 @@ fn tui_steers_the_solver_and_leaves_a_complete_recording() {
     press("\x1b[C");
     screen.wait_for("800 per unit length", Duration::from_secs(20));
     press("q");
-    let end = Instant::now() + Duration::from_secs(30);
-    let status = loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            break s;
-        }
-        assert!(
-            Instant::now() < end,
-            "sphview did not quit; screen:\n{}",
-            screen.text()
-        );
-        screen.pump(Duration::from_millis(50));
-    };
-    screen.pump(Duration::from_millis(200));
+    let status = screen.wait_exit(&mut child);
     assert!(
         status.success(),
         "exit {status:?}; screen:\n{}",
@@ -204,6 +234,63 @@ fn tui_steers_the_solver_and_leaves_a_complete_recording() {
             .any(|l| l.contains("alpha_rho 0.5 -> 0.6")),
         "{:?}",
         first.log_lines
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The recording's file hits a file size limit part-way: the TUI says so in its status line,
+/// its message line and its log, the solver runs on, and quitting prints the error again and
+/// exits 4.
+#[test]
+fn tui_shows_a_failed_recording_and_runs_on() {
+    let dir = std::env::temp_dir().join(format!("sphview-e2e-fault-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let rrd = dir.join("full.rrd");
+    let (master, slave) = openpty();
+    let args = tui_args(
+        &["output.frame_every_steps=1", "output.frame_every_ms=0"],
+        &rrd,
+    );
+    let mut child = spawn_limited(&slave, &args, Some(400_000));
+    let mut screen = Screen::of(&master);
+    screen.wait_for("REC FAILED", Duration::from_secs(30));
+    let name = rrd.display().to_string();
+    screen.wait_for("File too large (os error 27)", Duration::from_secs(5));
+    let text = screen.text();
+    assert!(
+        text.contains("recording failed (the solver runs on)")
+            && text.contains(&format!("error: cannot write {name}")),
+        "{text}"
+    );
+    // The solver runs on: its step count still grows.
+    let step = |t: &str| -> u64 {
+        t.split("step ")
+            .nth(1)
+            .and_then(|s| s.split_whitespace().next())
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(0)
+    };
+    let before = step(&text);
+    let end = Instant::now() + Duration::from_secs(10);
+    while step(&screen.text()) <= before {
+        assert!(
+            Instant::now() < end,
+            "the solver stopped: {}",
+            screen.text()
+        );
+        screen.pump(Duration::from_millis(50));
+    }
+    let mut keys = std::fs::File::from(master.try_clone().unwrap());
+    keys.write_all(b"q").unwrap();
+    let status = screen.wait_exit(&mut child);
+    assert_eq!(status.code(), Some(4), "screen:\n{}", screen.text());
+    let raw = String::from_utf8_lossy(&screen.raw);
+    let after = &raw[raw.rfind("\x1b[?1049l").expect("left the alternate screen")..];
+    assert!(
+        after.contains(&format!(
+            "recording FAILED: cannot write {name}: File too large"
+        )),
+        "not printed again on quit: {after}"
     );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -56,6 +56,15 @@ fn headless_1d_recording_decodes() {
         "{:?}",
         c.log_lines
     );
+    // summary.json says the recording came out whole, and where it ends.
+    let rec = &common::summary(&dir)["recording"];
+    assert_eq!(rec["status"], "complete", "{rec}");
+    assert_eq!(rec["files"][0]["complete"], true);
+    assert_eq!(rec["files"][0]["last_complete_frame"]["step"], 200);
+    assert_eq!(
+        rec["files"][0]["bytes"].as_u64(),
+        Some(std::fs::metadata(&rrd).unwrap().len())
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 

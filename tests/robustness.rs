@@ -40,14 +40,7 @@ fn sigint_midway_keeps_outputs_and_a_complete_recording() {
         .unwrap();
     // Interrupt once the run is stepping (its first frames are on disk): a Ctrl-C before
     // that ends the program at once, with nothing to keep.
-    let start = Instant::now();
-    while std::fs::metadata(&rrd).map_or(0, |m| m.len()) < 200_000 {
-        assert!(
-            start.elapsed() < Duration::from_secs(60),
-            "the run did not start recording"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    common::wait_for_file(&rrd, 200_000);
     std::thread::sleep(Duration::from_millis(300));
     // SAFETY: sending a signal to our own child.
     assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);

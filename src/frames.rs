@@ -529,11 +529,18 @@ pub fn preflight(
     } else {
         String::new()
     };
+    // A CFL step is counted at its first value, which it usually shrinks from as the flow
+    // speeds up: the run may take more frames than that.
+    let (least, at_first) = if case.time.dt.is_none() {
+        ("at least ", " at the first time step")
+    } else {
+        ("", "")
+    };
     Some(format!(
-        "the recording {} will not fit: it should take about {} ({} particles x {} frames x {} \
-         fields), but {what} is {}. Record fewer frames ([output] frame_every_steps = {every} now; \
-         {fewer_frames} would fit){lighter}, or record elsewhere (--save). The run goes on; a \
-         failed write will be reported",
+        "the recording {} will not fit: it should take {least}about {} ({} particles x {} frames{at_first} \
+         x {} fields), but {what} is {}. Record fewer frames ([output] frame_every_steps = {every} \
+         now; {fewer_frames} or more would fit{at_first}){lighter}, or record elsewhere (--save). The run goes \
+         on; a failed write will be reported",
         file.display(),
         mb(est.bytes),
         est.particles,

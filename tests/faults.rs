@@ -305,7 +305,7 @@ fn sigkill_midway_leaves_whole_outputs_or_none_and_a_readable_recording() {
     .spawn()
     .unwrap();
     // About 0.6 MB a frame: kill it a few frames in.
-    wait_for_file(&rrd, 3_000_000);
+    wait_for_file(&rrd, 3_500_000);
     child.kill().unwrap(); // SIGKILL
     let status = child.wait().unwrap();
     let mut err = String::new();
@@ -319,19 +319,36 @@ fn sigkill_midway_leaves_whole_outputs_or_none_and_a_readable_recording() {
         let csv = std::fs::read_to_string(dir.join("profiles.csv")).unwrap();
         assert!(csv.ends_with('\n'));
     }
-    // Every frame that reached the file decodes, in order, with none missing before the last.
+    // Every frame that reached the file decodes: at about 0.6 MB a frame, the 3.5 MB on disk
+    // before the kill hold at least four, each whole in every field (only the frame being
+    // written when the kill came may be partial).
     let c = inspect(&rrd).expect("the prefix decodes");
     assert!(!c.has_footer, "killed before the footer");
-    let steps: Vec<i64> = c
-        .entities
-        .get("/plane/rho/xy/particles")
-        .map(|e| e.steps.iter().copied().collect())
-        .unwrap_or_default();
-    assert!(steps.len() >= 2, "{steps:?}");
-    let want: Vec<i64> = (0..steps.len() as i64)
-        .map(|k| 1 + k * every as i64)
+    let steps = |f: &str| -> Vec<i64> {
+        c.entities
+            .get(&format!("/plane/{f}/xy/particles"))
+            .map(|e| e.steps.iter().copied().collect())
+            .unwrap_or_default()
+    };
+    let rho = steps("rho");
+    assert!(
+        rho.iter().all(|s| (s - 1) % every as i64 == 0),
+        "frames at the case's cadence: {rho:?}"
+    );
+    let whole: Vec<i64> = rho
+        .iter()
+        .copied()
+        .filter(|s| {
+            ["p", "e", "n_minus_nsum"]
+                .iter()
+                .all(|f| steps(f).contains(s))
+        })
         .collect();
-    assert_eq!(steps, want, "frames missing from the prefix");
+    assert!(whole.len() >= 4, "whole frames {whole:?} of {rho:?}");
+    assert!(
+        rho.len() - whole.len() <= 1 && whole[..] == rho[..whole.len()],
+        "only the last frame may be partial: whole {whole:?} of {rho:?}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -152,6 +152,9 @@ pub struct SchemeSection {
     /// across their contact, which keeps stiff liquids from cavitating there (water-air, the
     /// 2D liquid-gas chamber). Costs nothing.
     pub mass_flux_between_phases: bool,
+    /// Skip the fluid particles at rest in a uniform state (`sph::activity`): their rates
+    /// are zero to round-off. `false` computes every particle.
+    pub skip_quiet: bool,
 }
 
 impl Default for SchemeSection {
@@ -168,6 +171,7 @@ impl Default for SchemeSection {
             mass_flux_field: p.mass_flux_field,
             grad_h: true,
             mass_flux_between_phases: true,
+            skip_quiet: true,
         }
     }
 }

@@ -2,6 +2,8 @@
 //! in a fixed order: see `sph::bands`; reductions are sequential or order-independent) and
 //! at every level of the vector loops (they repeat the scalar operations in order).
 
+mod common;
+
 use std::path::Path;
 
 use sphview::case::Case;
@@ -16,11 +18,7 @@ fn run_with(threads: usize, simd: Level, set: &[&str], steps: usize) -> Snapshot
     let mut over = vec!["resolution.per_unit_length=25".to_string()];
     over.extend(set.iter().map(|s| s.to_string()));
     let case = Case::load(Path::new(set_case(set)), &over).unwrap();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap();
-    pool.install(|| {
+    common::on_threads(threads, || {
         let mut sim = AnySimulation::new(&case).unwrap();
         sim.set_simd(simd);
         for _ in 0..steps {

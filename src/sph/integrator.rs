@@ -9,11 +9,13 @@
 //!    complete, its `closing_kick` takes `v`, `n` and `e` from the half step to the whole one;
 //! 4. `advance`: the clock and the impulse the walls took.
 //!
-//! `n` and `e` are integrated beside `v`. Boundary particles are held at rest.
+//! `n` and `e` are integrated beside `v`. Boundary particles are held at rest, and quiet
+//! fluid particles (`activity`) as they are.
 
 use super::bands;
 use super::dim::Vector;
 use super::neighbours::Extent;
+use super::role;
 use super::simulation::{DtPolicy, PARALLEL_CHUNK, Simulation, smoothing_length};
 use super::{BlowUp, StepInfo};
 
@@ -40,12 +42,16 @@ fn kick_and_drift_one<V: Vector>(
     w: &mut KickDrift<'_, V>,
     k: usize,
     (a, ndot, edot): (V, f64, f64),
-    boundary: bool,
+    (boundary, quiet): (bool, bool),
     (dt, eta): (f64, f64),
 ) {
     let half = 0.5 * dt;
     if boundary {
         w.v_half[k] = V::default();
+    } else if quiet {
+        // Held as it is (its rates are zero; a velocity below `activity::REST` is kept but
+        // not drifted).
+        w.v_half[k] = w.v[k];
     } else {
         w.v_half[k] = w.v[k] + a * half;
         w.x[k] += w.v_half[k] * dt;
@@ -148,6 +154,8 @@ impl<V: Vector> Simulation<V> {
     fn kick_and_drift(&mut self, dt: f64) -> Extent {
         let (np, par) = (self.x.len(), self.par());
         let (a, ndot, edot, boundary) = (&self.a, &self.ndot, &self.edot, &self.boundary);
+        // The roles of the last evaluation (the particles are still in its order).
+        let roles = &self.role;
         let eta = self.setup.eta;
         let window = KickDrift {
             x: &mut self.x[..],
@@ -163,7 +171,8 @@ impl<V: Vector> Simulation<V> {
             let mut ext = Extent::EMPTY;
             for k in 0..w.x.len() {
                 let i = s + k;
-                kick_and_drift_one(&mut w, k, (a[i], ndot[i], edot[i]), boundary[i], (dt, eta));
+                let held = (boundary[i], role::quiet(roles[i], boundary[i]));
+                kick_and_drift_one(&mut w, k, (a[i], ndot[i], edot[i]), held, (dt, eta));
                 ext = ext.add(w.x[k], w.h[k]);
             }
             ext

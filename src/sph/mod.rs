@@ -2,6 +2,7 @@
 //! dimension. Plain synchronous code: no threads of its own, no I/O, no terminal, no Rerun.
 //! One file per term of the scheme; `simulation.rs` composes them in the pair loop.
 
+mod activity;
 pub mod bands;
 pub mod conductivity;
 pub mod density_rate;
@@ -128,6 +129,24 @@ pub struct Snapshot {
 }
 
 impl Snapshot {
+    /// The per-particle fields of real values, by name (`y` and `v` empty in 1D).
+    pub fn fields(&self) -> [(&'static str, &[f64]); 12] {
+        [
+            ("x", &self.x),
+            ("y", &self.y),
+            ("u", &self.u),
+            ("v", &self.v),
+            ("rho", &self.rho),
+            ("n", &self.n),
+            ("n_sum", &self.n_sum),
+            ("p", &self.p),
+            ("e", &self.e),
+            ("c", &self.c),
+            ("h", &self.h),
+            ("mass", &self.mass),
+        ]
+    }
+
     pub fn len(&self) -> usize {
         self.x.len()
     }
@@ -225,5 +244,25 @@ impl AnySimulation {
     }
     pub fn setup(&self) -> &simulation::Setup {
         each!(self, s => &s.setup)
+    }
+    /// See `Simulation::active`.
+    pub fn active(&self) -> usize {
+        each!(self, s => s.active())
+    }
+    /// See `Simulation::fluid`.
+    pub fn fluid(&self) -> usize {
+        each!(self, s => s.fluid())
+    }
+    /// See `Simulation::active_flags`.
+    pub fn active_flags(&self) -> Vec<bool> {
+        each!(self, s => s.active_flags())
+    }
+    /// See `Simulation::rates_of_every_particle`.
+    pub fn rates_of_every_particle(&mut self) -> Result<Vec<(f64, f64, f64)>, BlowUp> {
+        each!(self, s => s.rates_of_every_particle())
+    }
+    /// See `Simulation::set_skip_quiet`.
+    pub fn set_skip_quiet(&mut self, on: bool) {
+        each!(self, s => s.set_skip_quiet(on))
     }
 }

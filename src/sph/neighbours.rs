@@ -326,6 +326,37 @@ impl CellGrid {
         }
         self.cell_mark = cell;
     }
+
+    /// `out[c]`: `of(j)` folded with `merge` over the particles `j` of the cells within `r`
+    /// cells of cell `c` (from `none`; `merge` must not depend on the order, as min and max
+    /// do not). The particles must be in cell order (`is_sorted`).
+    pub fn fold_cells<T: Copy + Send + Sync>(
+        &self,
+        of: impl Fn(usize) -> T + Sync,
+        (none, merge): (T, impl Fn(T, T) -> T + Copy + Sync),
+        r: usize,
+        (out, tmp): (&mut Vec<T>, &mut Vec<T>),
+    ) {
+        debug_assert!(self.is_sorted());
+        let ncell = self.dims[0] * self.dims[1];
+        let start = &self.cell_start;
+        let cell = |c: usize| {
+            (start[c] as usize..start[c + 1] as usize).fold(none, |m, j| merge(m, of(j)))
+        };
+        out.clear();
+        if ncell >= PAR_CELLS {
+            out.par_extend((0..ncell).into_par_iter().map(cell));
+        } else {
+            out.extend((0..ncell).map(cell));
+        }
+        dilate(self.dims, out, tmp, r, none, merge);
+    }
+
+    /// The cell of particle `i`.
+    #[inline(always)]
+    pub fn cell_of(&self, i: usize) -> usize {
+        self.cell_of[i] as usize
+    }
 }
 
 /// A smoothing length the grid can use: finite and positive.

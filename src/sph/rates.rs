@@ -38,6 +38,7 @@ macro_rules! fin {
             flux_energy: $sim.params.mass_flux_in_energy && $sim.params.mass_flux_on(),
             h: &$sim.h,
             boundary: &$sim.boundary,
+            roles: &$sim.role,
             v_half: &$sim.v_half,
             n_half: &$sim.n_half,
             e_half: &$sim.e_half,
@@ -72,6 +73,8 @@ pub(super) struct Fin<'a, V> {
     pub(super) flux_energy: bool,
     pub(super) h: &'a [f64],
     pub(super) boundary: &'a [bool],
+    /// `role::*` of each particle: a quiet one (`role::quiet`) has rates of zero.
+    pub(super) roles: &'a [u8],
     pub(super) v_half: &'a [V],
     pub(super) n_half: &'a [f64],
     pub(super) e_half: &'a [f64],
@@ -98,8 +101,17 @@ impl<V: Vector> Fin<'_, V> {
         if self.flux_energy {
             ei += mass_flux::energy_rate(p.p, p.m, p.n, d_i);
         }
-        let ai = s.force * (1.0 / p.m) + s.visc;
-        let ni = density_rate::n_rate(s.div, omega, d_i);
+        let mut ai = s.force * (1.0 / p.m) + s.visc;
+        let mut ni = density_rate::n_rate(s.div, omega, d_i);
+        let quiet = role::quiet(self.roles[i], self.boundary[i]);
+        if quiet {
+            // At rest among its own state: its rates vanish to round-off, and its state stays
+            // as it is. Its sums hold only its pairs with active particles: the force they
+            // exert on it, which the rest of the quiet fluid (at rest, so of zero total force)
+            // passes on to the walls. It goes to the walls' budget.
+            r.add_wall(ai * p.m);
+            (ai, ni, ei) = (V::default(), 0.0, 0.0);
+        }
         if !(ai.is_finite() && ni.is_finite() && ei.is_finite()) {
             r.bad_rate = r.bad_rate.min(i);
         }

@@ -2,7 +2,9 @@
 //! the cells around it). A boundary particle with no fluid among its candidates has no pair
 //! that could change its `n`, `e` or anyone's rates (boundary particles are at rest, and every
 //! rate term of two particles at rest vanishes, the pressure forces between them cancelling in
-//! the wall's total), so it is left out of both passes and keeps its state.
+//! the wall's total), so it is left out of both passes and keeps its state. With
+//! `scheme.skip_quiet`, the mobile set is the active fluid particles (`activity`), and the
+//! quiet ones take the roles of boundary particles by their distance from it.
 
 /// A fluid particle.
 pub const FLUID: u8 = 0;
@@ -12,3 +14,10 @@ pub const NEAR: u8 = 1;
 pub const HALO: u8 = 2;
 /// Out of reach of everything that moves.
 pub const IDLE: u8 = 3;
+
+/// A fluid particle left out of the mobile set (`activity`): its rates are zero and the
+/// integrator holds it.
+#[inline(always)]
+pub fn quiet(role: u8, boundary: bool) -> bool {
+    role != FLUID && !boundary
+}

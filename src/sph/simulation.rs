@@ -5,6 +5,7 @@
 
 use rayon::prelude::*;
 
+use super::activity::{self, CellState};
 use super::bands;
 use super::dim::Vector;
 use super::eos::StiffenedGas;
@@ -144,6 +145,15 @@ pub struct Simulation<V: Vector> {
     /// `role::*` of each particle in this evaluation.
     pub(super) role: Vec<u8>,
     pub(super) near: Vec<bool>,
+    /// Skip the quiet fluid particles (`activity`; `scheme.skip_quiet`).
+    pub(super) skip_quiet: bool,
+    /// Fluid particles, and those active in the last evaluation.
+    pub(super) fluid: usize,
+    pub(super) active: usize,
+    /// Per particle: a fluid particle active in this evaluation (the roles' mobile set).
+    pub(super) mobile: Vec<bool>,
+    /// Scratch of `activity::mark`.
+    pub(super) cells: (Vec<CellState>, Vec<CellState>, Vec<bool>),
     pub(super) bounds: Vec<usize>,
     pub(super) omega: Vec<f64>,
     pub(super) n_sum: Vec<f64>,
@@ -174,7 +184,8 @@ pub struct Simulation<V: Vector> {
     pub(super) rate_max: f64,
     pub(super) pairs_last: u64,
     /// Force on the boundary particles in the last evaluation (discarded, as they are held at
-    /// rest) and the impulse it has delivered so far: the walls' share of the momentum budget.
+    /// rest; with it, what the active fluid exerts on the quiet fluid, which passes it on) and
+    /// the impulse it has delivered so far: the walls' share of the momentum budget.
     pub(super) wall_force: V,
     pub(super) wall_impulse: V,
     pub(super) initial: Totals,
@@ -231,6 +242,7 @@ impl<V: Vector> Simulation<V> {
                 .collect(),
             region_mass,
         };
+        let fluid = boundary.iter().filter(|&&b| !b).count();
         let mut sim = Simulation {
             setup,
             params: case.params(),
@@ -257,6 +269,11 @@ impl<V: Vector> Simulation<V> {
             nacc: Vec::with_capacity(np),
             role: vec![role::NEAR; np],
             near: Vec::with_capacity(np),
+            skip_quiet: case.scheme.skip_quiet,
+            fluid,
+            active: 0,
+            mobile: Vec::with_capacity(np),
+            cells: Default::default(),
             bounds: Vec::new(),
             omega: vec![1.0; np],
             n_sum: vec![0.0; np],
@@ -316,6 +333,14 @@ impl<V: Vector> Simulation<V> {
         self.pack().map_err(refused)?;
         self.sweep(false, SweepMode::Sums);
         self.n.copy_from_slice(&self.n_sum);
+        if self.skip_quiet {
+            // Every particle's sums once at the summed `n` (so the quiet ones, which keep
+            // theirs, hold those of their state), then the rates that skip the quiet ones.
+            self.skip_quiet = false;
+            let all = self.evaluate(None);
+            self.skip_quiet = true;
+            all.map_err(refused)?;
+        }
         self.evaluate(None).map_err(refused)?;
         self.initial = self.totals();
         Ok(())
@@ -381,6 +406,44 @@ impl<V: Vector> Simulation<V> {
     pub fn initial_totals(&self) -> Totals {
         self.initial
     }
+    /// Fluid particles.
+    pub fn fluid(&self) -> usize {
+        self.fluid
+    }
+    /// Fluid particles active in the last evaluation (all of them with `skip_quiet` off).
+    pub fn active(&self) -> usize {
+        self.active
+    }
+    /// Per particle, in lattice order: whether it was an active fluid particle in the last
+    /// evaluation.
+    pub fn active_flags(&self) -> Vec<bool> {
+        let mut out = vec![false; self.x.len()];
+        for (&k, &r) in self.id.iter().zip(&self.role) {
+            out[k as usize] = r == role::FLUID;
+        }
+        out
+    }
+    /// The rates at the current state with every particle computed (`skip_quiet` off for
+    /// this one evaluation), in lattice order: `(|a|, ndot, edot)` of each particle. They
+    /// replace the rates the next step starts from; the state is unchanged. For the tests of
+    /// the active set.
+    pub fn rates_of_every_particle(&mut self) -> Result<Vec<(f64, f64, f64)>, BlowUp> {
+        let skip = self.skip_quiet;
+        self.skip_quiet = false;
+        let done = self.evaluate(None);
+        self.skip_quiet = skip;
+        done?;
+        let mut out = vec![(0.0, 0.0, 0.0); self.x.len()];
+        for (i, &k) in self.id.iter().enumerate() {
+            out[k as usize] = (self.a[i].norm2().sqrt(), self.ndot[i], self.edot[i]);
+        }
+        Ok(out)
+    }
+
+    /// Skips the quiet particles (`activity`), or not, from the next evaluation on.
+    pub fn set_skip_quiet(&mut self, on: bool) {
+        self.skip_quiet = on;
+    }
 
     pub(super) fn par(&self) -> bool {
         self.x.len() >= PARALLEL_MIN_PARTICLES
@@ -430,9 +493,40 @@ impl<V: Vector> Simulation<V> {
         debug_assert!(self.grid.is_sorted());
     }
 
-    /// Each particle's `role` in this evaluation, from the cells around it.
+    /// The fluid particles active in this evaluation into `mobile` (`activity`; all of them
+    /// with `skip_quiet` off), and their count into `active`. Returns whether all are.
+    fn mark_mobile(&mut self) -> bool {
+        let np = self.x.len();
+        if !self.skip_quiet {
+            self.active = self.fluid;
+            return true;
+        }
+        let state = activity::State {
+            v: &self.v,
+            n: &self.n,
+            e: &self.e,
+            m: &self.m,
+            phase: &self.phase,
+            phases: &self.setup.phases,
+        };
+        let (c, t, d) = &mut self.cells;
+        activity::mark(&mut self.grid, &state, (c, t, d), &mut self.mobile);
+        let mut active = 0;
+        for (a, &b) in self.mobile.iter_mut().zip(&self.boundary) {
+            *a &= !b;
+            active += usize::from(*a);
+        }
+        debug_assert_eq!(self.mobile.len(), np);
+        self.active = active;
+        active == self.fluid
+    }
+
+    /// Each particle's `role` in this evaluation, from the cells around it: the active fluid
+    /// particles are `FLUID`, the others (boundary and quiet fluid particles) by their
+    /// distance from them.
     pub(super) fn assign_roles(&mut self) {
         let (np, par) = (self.boundary.len(), self.par());
+        let all_mobile = self.mark_mobile();
         let boundary = &self.boundary;
         self.role.resize(np, role::FLUID);
         let walls = if par {
@@ -440,15 +534,19 @@ impl<V: Vector> Simulation<V> {
         } else {
             boundary.iter().any(|&b| b)
         };
-        if !walls {
+        if !walls && all_mobile {
             self.role.fill(role::FLUID);
             return;
         }
-        self.grid.near_marked(|j| !boundary[j], &mut self.near);
+        let mobile = &self.mobile;
+        let is_mobile = |j: usize| {
+            if all_mobile { !boundary[j] } else { mobile[j] }
+        };
+        self.grid.near_marked(is_mobile, &mut self.near);
         let near = &self.near;
         let first = |s: usize, roles: &mut [u8]| {
-            for (r, (&b, &near)) in roles.iter_mut().zip(boundary[s..].iter().zip(&near[s..])) {
-                *r = if !b {
+            for (k, (r, &near)) in roles.iter_mut().zip(&near[s..]).enumerate() {
+                *r = if is_mobile(s + k) {
                     role::FLUID
                 } else if near {
                     role::NEAR

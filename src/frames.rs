@@ -13,12 +13,13 @@ const EXACT_POINTS: usize = 801;
 const RASTER: usize = 96;
 
 /// The fields a recording plots. In 2D each plotted field repeats every position (about
-/// 0.55 MB a frame at 90,000 particles), so only four are plotted there.
+/// 0.55 MB a frame at 90,000 particles), so only five are plotted there (`active`: 1 where a
+/// fluid particle took work in the last step, `sph::activity`).
 pub fn frame_fields(dim: usize) -> Vec<String> {
     let f: &[&str] = if dim == 1 {
         &["rho", "u", "p", "e", "n_minus_nsum"]
     } else {
-        &["rho", "p", "e", "n_minus_nsum"]
+        &["rho", "p", "e", "n_minus_nsum", "active"]
     };
     f.iter().map(|s| s.to_string()).collect()
 }
@@ -80,6 +81,9 @@ pub fn particle_frame(s: &Snapshot, exact: Option<&Exact>, dx: f64) -> ParticleF
     fields.push(("p".to_string(), s.p.clone()));
     fields.push(("e".to_string(), s.e.clone()));
     fields.push(("n_minus_nsum".to_string(), diff));
+    // 1 where a fluid particle took work in the last step (`sph::activity`).
+    let active = s.active.iter().map(|&a| f64::from(u8::from(a))).collect();
+    fields.push(("active".to_string(), active));
     let axis_profile = two.then(|| {
         let idx = axis_indices(s, dx);
         ExactProfile {
@@ -122,6 +126,7 @@ pub fn metrics(sim: &AnySimulation, l1: Option<[f64; 4]>, steps_per_s: f64) -> M
         t: sim.time(),
         dt: sim.dt_next(),
         steps_per_s,
+        active_fraction: sim.active() as f64 / sim.fluid().max(1) as f64,
         l1: l1
             .map(|v| {
                 FIELDS

@@ -73,6 +73,10 @@ pub struct Summary {
     pub validation_failures: Vec<String>,
     /// Things worth knowing that did not stop the run (a fixed step past the Courant limit).
     pub warnings: Vec<String>,
+    /// The fraction of the fluid particles that took work (`sph::activity`), over the steps
+    /// and in the last one (1 with `scheme.skip_quiet` off).
+    pub active_fraction_mean: f64,
+    pub active_fraction_final: f64,
 }
 
 /// The warning a fixed time step deserves once its Courant number passes 1, with a step that
@@ -216,6 +220,7 @@ pub fn run(
     }
     let start = Instant::now();
     let mut pairs = 0u64;
+    let mut active_sum = 0.0;
     let mut max_courant: f64 = 0.0;
     let mut status = Status::Finished;
     let mut blow_up = None;
@@ -233,6 +238,7 @@ pub fn run(
         match sim.step() {
             Ok(info) => {
                 pairs += info.pairs;
+                active_sum += sim.active() as f64 / sim.fluid().max(1) as f64;
                 max_courant = max_courant.max(info.courant);
                 if fixed_dt
                     && warnings.is_empty()
@@ -335,6 +341,12 @@ pub fn run(
         errors,
         conservation_drift: sim.drift(),
         warnings,
+        active_fraction_mean: if sim.steps() > 0 {
+            active_sum / sim.steps() as f64
+        } else {
+            sim.active() as f64 / sim.fluid().max(1) as f64
+        },
+        active_fraction_final: sim.active() as f64 / sim.fluid().max(1) as f64,
     };
     let grid = reference.map(|(g, _)| g);
     let out_dir = match &opts.out_dir {

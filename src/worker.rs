@@ -48,6 +48,9 @@ pub struct Status {
     pub case_file: PathBuf,
     pub dim: usize,
     pub particles: usize,
+    /// Fluid particles, and those that took work in the last step (`sph::activity`).
+    pub fluid: usize,
+    pub active: usize,
     pub step: u64,
     pub t: f64,
     pub t_end: f64,
@@ -482,6 +485,8 @@ impl Worker {
             case_file: self.run.case.source.clone(),
             dim: sim.dim(),
             particles: sim.len(),
+            fluid: sim.fluid(),
+            active: sim.active(),
             step: sim.steps(),
             t: sim.time(),
             t_end: sim.t_end(),

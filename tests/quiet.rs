@@ -137,8 +137,8 @@ cfl = 0.3
         for _ in 0..6 {
             sim.step().unwrap();
         }
-        let active = sim.active_flags();
         let snap = sim.snapshot();
+        let active = &snap.active;
         let fluid = sim.fluid();
         eprintln!(
             "pulse at ({cx:.3}, {cy:.3}): {} of {fluid} active",
@@ -190,11 +190,11 @@ fn skipping_is_the_same_at_one_and_two_threads() {
                 sim.step().unwrap();
             }
             assert!(sim.active() < sim.fluid() / 2, "{} active", sim.active());
-            (sim.snapshot(), sim.active_flags())
+            sim.snapshot()
         })
     };
-    let ((a, fa), (b, fb)) = (on(1), on(2));
-    assert_eq!(fa, fb);
+    let (a, b) = (on(1), on(2));
+    assert_eq!(a.active, b.active);
     for ((name, x), (_, y)) in a.fields().into_iter().zip(b.fields()) {
         for (i, (p, q)) in x.iter().zip(y.iter()).enumerate() {
             assert_eq!(p.to_bits(), q.to_bits(), "{name}[{i}]: {p} vs {q}");

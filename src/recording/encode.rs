@@ -339,6 +339,7 @@ impl Encoder {
         for (path, name) in [
             ("metrics/perf/dt", "dt"),
             ("metrics/perf/steps_per_s", "steps/s"),
+            ("metrics/perf/active_fraction", "active fraction"),
         ] {
             let _ = rec.log_static(path, &SeriesLines::new().with_names([name]));
         }
@@ -384,6 +385,10 @@ impl Encoder {
         set_time(rec, m.step, m.t);
         let _ = rec.log("metrics/perf/dt", &Scalars::new([m.dt]));
         let _ = rec.log("metrics/perf/steps_per_s", &Scalars::new([m.steps_per_s]));
+        let _ = rec.log(
+            "metrics/perf/active_fraction",
+            &Scalars::new([m.active_fraction]),
+        );
         for (group, label, list) in [("l1", "L1 ", &m.l1), ("drift", "drift ", &m.drift)] {
             for (name, v) in list {
                 let path = format!("metrics/{group}/{}", sanitize(name));

@@ -41,7 +41,7 @@
 //! | `plane/{f}/xy/colorbar`, `.../colorbar_labels` | 2D: colour bar with the range of the frame |
 //! | `axis/{f}/plot/{sph,sph_line,exact}` | 2D: SPH (and exact) values along the +x semi-axis |
 //! | `metrics/l1/{name}`, `metrics/drift/{name}` | `Scalars` series |
-//! | `metrics/perf/steps_per_s`, `metrics/perf/dt` | `Scalars` series |
+//! | `metrics/perf/steps_per_s`, `metrics/perf/dt`, `metrics/perf/active_fraction` | `Scalars` series |
 //! | `log` | `TextLog` |
 //!
 //! Timelines: `step` (sequence) and `sim_time` (duration, seconds).
@@ -212,6 +212,8 @@ pub struct Metrics {
     pub dt: f64,
     /// Solver speed.
     pub steps_per_s: f64,
+    /// Fraction of the fluid particles that took work (`sph::activity`).
+    pub active_fraction: f64,
     /// `(field, L1 error against the exact solution)`.
     pub l1: Vec<(String, f64)>,
     /// `(quantity, relative drift)`: mass, momentum, energy.

@@ -161,6 +161,7 @@ fn metrics(step: u64) -> Metrics {
         t: step as f64 * 1e-3,
         dt: 1e-3,
         steps_per_s: 250.0,
+        active_fraction: 0.5,
         l1: vec![("rho".into(), 0.01), ("p".into(), 0.02)],
         drift: vec![("mass".into(), 1e-12), ("energy".into(), 1e-6)],
     }

@@ -125,6 +125,8 @@ pub struct Snapshot {
     pub mass: Vec<f64>,
     pub phase: Vec<u8>,
     pub boundary: Vec<bool>,
+    /// Whether a fluid particle took work in the last evaluation (`activity`).
+    pub active: Vec<bool>,
     pub phase_names: Vec<String>,
 }
 
@@ -252,10 +254,6 @@ impl AnySimulation {
     /// See `Simulation::fluid`.
     pub fn fluid(&self) -> usize {
         each!(self, s => s.fluid())
-    }
-    /// See `Simulation::active_flags`.
-    pub fn active_flags(&self) -> Vec<bool> {
-        each!(self, s => s.active_flags())
     }
     /// See `Simulation::rates_of_every_particle`.
     pub fn rates_of_every_particle(&mut self) -> Result<Vec<(f64, f64, f64)>, BlowUp> {

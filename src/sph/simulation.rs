@@ -414,15 +414,6 @@ impl<V: Vector> Simulation<V> {
     pub fn active(&self) -> usize {
         self.active
     }
-    /// Per particle, in lattice order: whether it was an active fluid particle in the last
-    /// evaluation.
-    pub fn active_flags(&self) -> Vec<bool> {
-        let mut out = vec![false; self.x.len()];
-        for (&k, &r) in self.id.iter().zip(&self.role) {
-            out[k as usize] = r == role::FLUID;
-        }
-        out
-    }
     /// The rates at the current state with every particle computed (`skip_quiet` off for
     /// this one evaluation), in lattice order: `(|a|, ndot, edot)` of each particle. They
     /// replace the rates the next step starts from; the state is unchanged. For the tests of
@@ -633,6 +624,7 @@ impl<V: Vector> Simulation<V> {
             mass: vec![0.0; np],
             phase: vec![0; np],
             boundary: vec![false; np],
+            active: vec![false; np],
             phase_names: self.setup.phases.iter().map(|p| p.0.clone()).collect(),
         };
         for i in 0..np {
@@ -656,6 +648,7 @@ impl<V: Vector> Simulation<V> {
             s.mass[k] = self.m[i];
             s.phase[k] = self.phase[i];
             s.boundary[k] = self.boundary[i];
+            s.active[k] = self.role[i] == role::FLUID;
         }
         s
     }

@@ -140,6 +140,11 @@ fn status_spans(app: &App) -> Vec<Span<'static>> {
         sep(),
         Span::raw(format!("{} particles", s.particles)),
         sep(),
+        Span::raw(format!(
+            "{:.0} % active",
+            100.0 * s.active as f64 / s.fluid.max(1) as f64
+        )),
+        sep(),
         Span::raw(format!("frames {} recorded", s.frames_recorded)),
         Span::styled(
             format!(", {} dropped", s.frames_dropped),
@@ -945,6 +950,8 @@ mod tests {
             case_file: case.source.clone(),
             dim: case.dim as usize,
             particles: 433,
+            fluid: 400,
+            active: 130,
             step: 1234,
             t: 0.1234,
             t_end: 0.2,
@@ -1082,6 +1089,7 @@ mod tests {
         let screen = text(&draw(&app, 200, 60));
         assert_has(&screen, "rec runs/air-air-test.rrd");
         assert_has(&screen, "433 particles");
+        assert_has(&screen, "32 % active");
     }
 
     #[test]

@@ -77,6 +77,10 @@ pub struct Summary {
     /// The recording's outcome (none asked for: null): complete, or failed with the reason and
     /// the last complete frame.
     pub recording: Option<RecordingOutcome>,
+    /// The fraction of the fluid particles that took work (`sph::activity`), over the steps
+    /// and in the last one (1 with `scheme.skip_quiet` off).
+    pub active_fraction_mean: f64,
+    pub active_fraction_final: f64,
 }
 
 /// The warning a fixed time step deserves once its Courant number passes 1, with a step that
@@ -226,6 +230,7 @@ pub fn run(
     }
     let start = Instant::now();
     let mut pairs = 0u64;
+    let mut active_sum = 0.0;
     let mut max_courant: f64 = 0.0;
     let mut status = Status::Finished;
     let mut blow_up = None;
@@ -244,6 +249,7 @@ pub fn run(
         match sim.step() {
             Ok(info) => {
                 pairs += info.pairs;
+                active_sum += sim.active() as f64 / sim.fluid().max(1) as f64;
                 max_courant = max_courant.max(info.courant);
                 if fixed_dt
                     && warnings.is_empty()
@@ -348,6 +354,12 @@ pub fn run(
         conservation_drift: sim.drift(),
         warnings,
         recording,
+        active_fraction_mean: if sim.steps() > 0 {
+            active_sum / sim.steps() as f64
+        } else {
+            sim.active() as f64 / sim.fluid().max(1) as f64
+        },
+        active_fraction_final: sim.active() as f64 / sim.fluid().max(1) as f64,
     };
     let grid = reference.map(|(g, _)| g);
     let out_dir = match &opts.out_dir {

@@ -52,6 +52,9 @@ pub struct SchemeParams {
     pub grad_h: bool,
     #[serde(skip_serializing)]
     pub mass_flux_between_phases: bool,
+    /// Not in `summary.json`'s `params` either (it reports the active fractions).
+    #[serde(skip_serializing)]
+    pub skip_quiet: bool,
 }
 
 impl Default for SchemeParams {
@@ -67,6 +70,7 @@ impl Default for SchemeParams {
             mass_flux_field: MassFluxField::Rho,
             grad_h: true,
             mass_flux_between_phases: true,
+            skip_quiet: true,
         }
     }
 }
@@ -217,6 +221,11 @@ pub const FIELDS: &[Field] = &[
         mass_flux_between_phases,
         "flux-within-phases",
         "Let the mass flux act between particles of different phases (the scheme as written). Off, mass stays in its phase, which keeps stiff liquids from cavitating at a contact."
+    ),
+    switch!(
+        skip_quiet,
+        "no-skip",
+        "Skip the fluid particles at rest in a uniform state, one reach from any disturbance: their rates are zero to round-off. Off, every particle is computed."
     ),
 ];
 

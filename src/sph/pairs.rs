@@ -697,15 +697,8 @@ mod tests {
         }
     }
 
-    /// The pair loop of a particle and its partners in `F64x4` lanes (both vector levels the
-    /// CPU has) gives the scalar loop's sums bit for bit: random pairs, approaching and
-    /// receding, of each pair of phases, with each option of the scheme; the scalar half
-    /// checks that the pressure and viscous forces conserve momentum to round-off. (The pair
-    /// loop never meets `r = 0`: the neighbour pass lists pairs at `r > 0` only; the kernel's
-    /// tests cover it.)
-    #[test]
-    fn pair_loop_lanes_match_the_scalar_pairs() {
-        let mut r = Rng(42);
+    /// Each option of the scheme, and the pressure term alone.
+    fn options() -> Vec<(&'static str, SchemeParams)> {
         let base = SchemeParams {
             alpha_e: 0.5,
             beta_e: 1.0,
@@ -715,7 +708,7 @@ mod tests {
             mass_flux_between_phases: false,
             ..p
         };
-        let options: Vec<(&str, SchemeParams)> = vec![
+        vec![
             ("every term, flux of rho across phases", base),
             ("flux within a phase", within(base)),
             (
@@ -761,7 +754,19 @@ mod tests {
                     ..base
                 },
             ),
-        ];
+        ]
+    }
+
+    /// The pair loop of a particle and its partners in `F64x4` lanes (both vector levels the
+    /// CPU has) gives the scalar loop's sums bit for bit: random pairs, approaching and
+    /// receding, of each pair of phases, with each option of the scheme; the scalar half
+    /// checks that the pressure and viscous forces conserve momentum to round-off. (The pair
+    /// loop never meets `r = 0`: the neighbour pass lists pairs at `r > 0` only; the kernel's
+    /// tests cover it.)
+    #[test]
+    fn pair_loop_lanes_match_the_scalar_pairs() {
+        let mut r = Rng(42);
+        let options = options();
         let vector = vector_lanes("pairs::pair_loop_lanes_match_the_scalar_pairs");
         for (what, params) in options {
             let kern = PairKernel::new(&params);

@@ -19,7 +19,7 @@
 //! atomically; a table's files are written as soon as it is complete.
 
 mod cpu;
-mod plot;
+pub(crate) mod plot;
 mod table;
 
 use std::path::{Path, PathBuf};

@@ -174,35 +174,94 @@ pub fn view(s: &Snapshot, exact: Option<&Exact>, dx: f64) -> View {
     if !(x1 > x0 && y1 > y0) {
         (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
     }
-    let (w, h) = (RASTER, RASTER);
-    let mut sum = vec![0.0; w * h];
-    let mut count = vec![0u32; w * h];
-    for i in 0..s.len() {
-        let cx = (((s.x[i] - x0) / (x1 - x0)) * w as f64)
-            .floor()
-            .clamp(0.0, (w - 1) as f64) as usize;
-        let cy = (((s.y[i] - y0) / (y1 - y0)) * h as f64)
-            .floor()
-            .clamp(0.0, (h - 1) as f64) as usize;
-        sum[cy * w + cx] += s.rho[i];
-        count[cy * w + cx] += 1;
-    }
-    let rho = sum
-        .iter()
-        .zip(&count)
-        .map(|(s, &c)| if c > 0 { s / c as f64 } else { f64::NAN })
-        .collect();
+    let rho = raster(s, (x0, x1), (y0, y1), RASTER, RASTER);
     let idx = axis_indices(s, dx);
     let pick = |v: &Vec<f64>| idx.iter().map(|&i| v[i]).collect::<Vec<f64>>();
     View::Plane {
-        width: w,
-        height: h,
+        width: RASTER,
+        height: RASTER,
         x_range: (x0, x1),
         y_range: (y0, y1),
         rho,
         axis_x: pick(&s.x),
         axis_fields: [pick(&s.rho), pick(&s.u), pick(&s.p), pick(&s.e)],
     }
+}
+
+/// Density on a `w x h` raster over `[x0, x1] x [y0, y1]` (row-major, `y` up): the mean of
+/// the particles in each bin, and in a bin no particle falls in (a lattice coarser than the
+/// raster, a cavity) the density of the particle nearest the bin's centre, so the map has no
+/// holes. NaN only when there are no particles.
+pub fn raster(
+    s: &Snapshot,
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+    w: usize,
+    h: usize,
+) -> Vec<f64> {
+    let (bw, bh) = ((x1 - x0) / w as f64, (y1 - y0) / h as f64);
+    let bin = |i: usize| {
+        let cx = ((s.x[i] - x0) / bw).floor().clamp(0.0, (w - 1) as f64) as usize;
+        let cy = ((s.y[i] - y0) / bh).floor().clamp(0.0, (h - 1) as f64) as usize;
+        cy * w + cx
+    };
+    // The particles of each bin, contiguous (a counting sort by bin).
+    let mut start = vec![0usize; w * h + 1];
+    let bins: Vec<usize> = (0..s.len()).map(bin).collect();
+    for &b in &bins {
+        start[b + 1] += 1;
+    }
+    for k in 0..w * h {
+        start[k + 1] += start[k];
+    }
+    let mut fill = start.clone();
+    let mut order = vec![0usize; s.len()];
+    for (i, &b) in bins.iter().enumerate() {
+        order[fill[b]] = i;
+        fill[b] += 1;
+    }
+    let members = |b: usize| &order[start[b]..start[b + 1]];
+    let mut rho = vec![f64::NAN; w * h];
+    for (b, r) in rho.iter_mut().enumerate() {
+        let m = members(b);
+        if !m.is_empty() {
+            *r = m.iter().map(|&i| s.rho[i]).sum::<f64>() / m.len() as f64;
+        }
+    }
+    if s.is_empty() {
+        return rho;
+    }
+    for b in 0..w * h {
+        if rho[b].is_finite() || !members(b).is_empty() {
+            continue;
+        }
+        let (bx, by) = (b % w, b / w);
+        let (cx, cy) = (x0 + (bx as f64 + 0.5) * bw, y0 + (by as f64 + 0.5) * bh);
+        let mut best = (f64::INFINITY, f64::NAN);
+        // Rings of bins around this one; a particle in ring r is at least (r - 1/2) bins away.
+        for r in 1..w.max(h) {
+            if best.0.is_finite() && ((r as f64 - 0.5) * bw.min(bh)).powi(2) > best.0 {
+                break;
+            }
+            let (lo_x, hi_x) = (bx.saturating_sub(r), (bx + r).min(w - 1));
+            let (lo_y, hi_y) = (by.saturating_sub(r), (by + r).min(h - 1));
+            for y in lo_y..=hi_y {
+                for x in lo_x..=hi_x {
+                    if x.abs_diff(bx) != r && y.abs_diff(by) != r {
+                        continue;
+                    }
+                    for &i in members(y * w + x) {
+                        let d = (s.x[i] - cx).powi(2) + (s.y[i] - cy).powi(2);
+                        if d < best.0 {
+                            best = (d, s.rho[i]);
+                        }
+                    }
+                }
+            }
+        }
+        rho[b] = best.1;
+    }
+    rho
 }
 
 /// Records a headless run: frames at the case's cadence, metrics with each, the end state.
@@ -268,5 +327,85 @@ impl crate::headless::Observer for RecordObserver {
         };
         self.recorder
             .text(sim.steps(), sim.time(), level, message.to_string());
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A lattice of `n x n` particles on the unit square, density `rho(x, y)`.
+    fn lattice(n: usize, rho: impl Fn(f64, f64) -> f64) -> Snapshot {
+        let mut s = Snapshot {
+            dim: 2,
+            ..Default::default()
+        };
+        for j in 0..n {
+            for i in 0..n {
+                let (x, y) = ((i as f64 + 0.5) / n as f64, (j as f64 + 0.5) / n as f64);
+                s.x.push(x);
+                s.y.push(y);
+                s.rho.push(rho(x, y));
+                s.boundary.push(false);
+            }
+        }
+        s
+    }
+
+    #[test]
+    fn a_lattice_coarser_than_the_raster_leaves_no_holes() {
+        let s = lattice(10, |x, y| 1.0 + x + 10.0 * y);
+        let r = raster(&s, (0.0, 1.0), (0.0, 1.0), 96, 96);
+        assert_eq!(r.len(), 96 * 96);
+        assert!(r.iter().all(|v| v.is_finite()), "a bin without a value");
+        // Each bin holds the density of the particle nearest its centre.
+        for (b, v) in r.iter().enumerate() {
+            let (cx, cy) = (
+                ((b % 96) as f64 + 0.5) / 96.0,
+                ((b / 96) as f64 + 0.5) / 96.0,
+            );
+            let near = (0..s.len())
+                .min_by(|&a, &c| {
+                    let d = |i: usize| (s.x[i] - cx).powi(2) + (s.y[i] - cy).powi(2);
+                    d(a).total_cmp(&d(c))
+                })
+                .unwrap();
+            let d_near = (s.x[near] - cx).powi(2) + (s.y[near] - cy).powi(2);
+            // Ties (a bin centre halfway between two particles) may take either.
+            let ok = (0..s.len()).any(|i| {
+                s.rho[i] == *v && ((s.x[i] - cx).powi(2) + (s.y[i] - cy).powi(2)) <= d_near + 1e-12
+            });
+            assert!(
+                ok,
+                "bin {b}: {v} is not the nearest particle's {}",
+                s.rho[near]
+            );
+        }
+    }
+
+    #[test]
+    fn bins_with_particles_keep_their_mean_and_a_cavity_is_filled() {
+        // A fine lattice with a hole in the middle (a cavity).
+        let mut s = lattice(192, |x, _| 1.0 + x);
+        let keep: Vec<usize> = (0..s.len())
+            .filter(|&i| (s.x[i] - 0.5).hypot(s.y[i] - 0.5) > 0.2)
+            .collect();
+        for f in [&mut s.x, &mut s.y, &mut s.rho] {
+            *f = keep.iter().map(|&i| f[i]).collect();
+        }
+        s.boundary.truncate(keep.len());
+        let r = raster(&s, (0.0, 1.0), (0.0, 1.0), 96, 96);
+        assert!(r.iter().all(|v| v.is_finite()));
+        // A corner bin holds 2 x 2 particles: their mean.
+        let corner = [0, 1, 192, 193].iter().map(|&i| s.rho[i]).sum::<f64>() / 4.0;
+        assert!((r[0] - corner).abs() < 1e-12, "{} against {corner}", r[0]);
+        // The centre of the cavity takes the density of a particle on its rim.
+        let centre = r[48 * 96 + 48];
+        assert!(centre > 1.25 && centre < 1.75, "{centre}");
+        assert!(
+            raster(&Snapshot::default(), (0.0, 1.0), (0.0, 1.0), 4, 4)
+                .iter()
+                .all(|v| v.is_nan())
+        );
     }
 }

@@ -47,6 +47,9 @@ pub struct Summary {
     pub status: Status,
     pub blow_up: Option<BlowUp>,
     pub wall_s: f64,
+    /// CPU seconds of the run's stepping (`crate::cputime`: its thread's inside a one-thread
+    /// pool, else the process's); null where the clock cannot be read.
+    pub cpu_s: Option<f64>,
     pub threads: usize,
     pub particle_steps_per_s: f64,
     pub pair_interactions_per_s: f64,
@@ -215,6 +218,7 @@ pub fn run(
         flag.store(true, Ordering::Relaxed);
     }
     let start = Instant::now();
+    let cpu = crate::cputime::Stopwatch::start();
     let mut pairs = 0u64;
     let mut max_courant: f64 = 0.0;
     let mut status = Status::Finished;
@@ -252,6 +256,7 @@ pub fn run(
         }
     }
     let wall_s = start.elapsed().as_secs_f64();
+    let cpu_s = cpu.seconds();
     bar.finish_and_clear();
     let message = match (&status, &blow_up) {
         (Status::BlowUp, Some(b)) => b.to_string(),
@@ -299,6 +304,7 @@ pub fn run(
         status,
         blow_up,
         wall_s,
+        cpu_s,
         threads: rayon::current_num_threads(),
         particle_steps_per_s: sim.len() as f64 * sim.steps() as f64 / wall_s.max(1e-9),
         pair_interactions_per_s: pairs as f64 / wall_s.max(1e-9),

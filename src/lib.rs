@@ -7,6 +7,7 @@
 
 pub mod bench;
 pub mod case;
+pub mod cputime;
 pub mod frames;
 pub mod grid;
 pub mod headless;
@@ -16,6 +17,7 @@ pub mod report;
 pub mod riemann;
 pub mod sedov;
 pub mod sph;
+pub mod sweep;
 pub mod tui;
 pub mod validation;
 pub mod worker;

@@ -30,6 +30,8 @@ Examples:
   sphview report --quick --out report       the study rerun in about a minute (the full report: minutes)
   sphview bench --quick                     a short speed-against-error ladder into bench/
   sphview bench                             the full ladders (the 2D chamber at 100 per unit takes minutes)
+  sphview sweep --case cases/air-air.toml --vary alpha_rho=0:1:11 --vary beta_rho=0:2:5 --jobs 2 --out runs/sweep
+                                            55 headless runs: sweep.csv, heat maps, best.toml (see sphview sweep --help)
 
 Exit codes: 0 done, 1 a [validate] threshold failed, 2 bad input, 3 blow-up, 130 interrupted.";
 
@@ -52,7 +54,8 @@ struct Cli {
     /// Headless: output directory [default: runs/<case>-<timestamp>/].
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
-    /// Record to this .rrd file (the TUI records to runs/<case>-<timestamp>.rrd by default).
+    /// Record to this .rrd file; {case} in its name stands for each run's case (the TUI records
+    /// to runs/{case}-<timestamp>.rrd by default).
     #[arg(long, value_name = "FILE")]
     save: Option<PathBuf>,
     /// Serve the Rerun web viewer and a gRPC server on localhost; prints the URL to open.
@@ -86,6 +89,8 @@ enum Command {
     Reference(sphview::grid::ReferenceArgs),
     /// Rerun the study (1D tubes, the 2D chamber against the grid reference) into a report with figures and tables.
     Report(sphview::report::ReportArgs),
+    /// A case over a grid of parameter values: sweep.csv, heat maps, best.toml; resumable, or as jobs for GNU parallel or Slurm.
+    Sweep(sphview::sweep::SweepArgs),
 }
 
 fn main() -> ExitCode {
@@ -110,6 +115,9 @@ fn main() -> ExitCode {
         Err(e) => {
             if let Some(ce) = e.downcast_ref::<CaseError>() {
                 eprintln!("error: {ce}");
+                ExitCode::from(2)
+            } else if let Some(bad) = e.downcast_ref::<sphview::sweep::BadInput>() {
+                eprintln!("error: {bad}");
                 ExitCode::from(2)
             } else {
                 eprintln!("error: {e:#}");
@@ -154,13 +162,27 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             sphview::report::run(args)?;
             return Ok(ExitCode::SUCCESS);
         }
+        Some(Command::Sweep(args)) => {
+            use sphview::sweep::Ended;
+            return Ok(match sphview::sweep::run(args)? {
+                Ended::Done | Ended::Emitted => ExitCode::SUCCESS,
+                Ended::Incomplete => ExitCode::from(1),
+                Ended::Interrupted => ExitCode::from(130),
+            });
+        }
         None => {}
     }
     let case = Case::load(&cli.case, &cli.set)?;
     if cli.headless {
         return run_headless(&cli, &case);
     }
-    let file = PathBuf::from("runs").join(format!("{}-{}.rrd", case.name, headless::timestamp()));
+    // Named by the case of each run: a chamber run started after an air-air one records to
+    // runs/chamber-air-air-<time>-run2.rrd.
+    let file = PathBuf::from("runs").join(format!(
+        "{}-{}.rrd",
+        sphview::recording::CASE_PLACEHOLDER,
+        headless::timestamp()
+    ));
     let opts = RecorderOptions {
         sinks: sinks(&cli, Some(file)),
         queue_frames: 4,

@@ -9,7 +9,7 @@
 
 mod chamber;
 mod measure;
-mod plot;
+pub(crate) mod plot;
 mod png;
 mod table;
 #[cfg(test)]

@@ -84,8 +84,8 @@ pub enum View {
         exact_x: Vec<f64>,
         exact: Option<[Vec<f64>; 4]>,
     },
-    /// 2D: density binned on a `width x height` raster (row-major, `y` up, NaN where empty)
-    /// over `[x_min, x_max] x [y_min, y_max]`, and the fluid particles near the positive x
+    /// 2D: density binned on a `width x height` raster (row-major, `y` up, no holes: see
+    /// `frames::raster`) over `[x_min, x_max] x [y_min, y_max]`, and the fluid particles near the positive x
     /// semi-axis (`|y| < dx`, x > 0) with rho, u, p, e.
     Plane {
         width: usize,

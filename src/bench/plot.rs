@@ -70,6 +70,24 @@ pub fn log_label(v: &f64) -> String {
 /// The SVG document of the plot. Points with a non-positive or non-finite coordinate (which a
 /// log axis cannot show) are left out.
 pub fn speed_vs_error_svg(series: &[Series], title: &str) -> anyhow::Result<String> {
+    log_log_svg(
+        series,
+        title,
+        "wall time of the run [s]",
+        "L1 error of rho [absolute: density units; scaled: fraction of max rho]",
+        "speed_vs_error.svg",
+    )
+}
+
+/// A log-log plot of labelled series (`file` names the figure in errors), as
+/// [`speed_vs_error_svg`] draws it with other axis names.
+pub fn log_log_svg(
+    series: &[Series],
+    title: &str,
+    x_desc: &str,
+    y_desc: &str,
+    file: &str,
+) -> anyhow::Result<String> {
     let clean: Vec<Series> = series
         .iter()
         .map(|s| Series {
@@ -84,7 +102,7 @@ pub fn speed_vs_error_svg(series: &[Series], title: &str) -> anyhow::Result<Stri
         .collect();
     let (x0, x1) = log_range(clean.iter().flat_map(|s| s.points.iter().map(|p| p.0)));
     let (y0, y1) = log_range(clean.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
-    let fail = |e: &dyn std::fmt::Display| anyhow::anyhow!("drawing speed_vs_error.svg: {e}");
+    let fail = |e: &dyn std::fmt::Display| anyhow::anyhow!("drawing {file}: {e}");
 
     let mut svg = String::new();
     {
@@ -99,8 +117,8 @@ pub fn speed_vs_error_svg(series: &[Series], title: &str) -> anyhow::Result<Stri
             .map_err(|e| fail(&e))?;
         chart
             .configure_mesh()
-            .x_desc("wall time of the run [s]")
-            .y_desc("L1 error of rho [absolute: density units; scaled: fraction of max rho]")
+            .x_desc(x_desc)
+            .y_desc(y_desc)
             // Enough key points for plotters to put a tick at 1..9 times each power of ten.
             .x_labels(100)
             .y_labels(100)

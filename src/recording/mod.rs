@@ -98,7 +98,8 @@ pub const DEFAULT_GRPC_PORT: u16 = 9876;
 /// Where a recording goes.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Sink {
-    /// Write an `.rrd` file; a restart writes `{stem}-run{k}.{ext}` beside it.
+    /// Write an `.rrd` file; a restart writes `{stem}-run{k}.{ext}` beside it. `{case}` in
+    /// the file name stands for the name of the case each run is of ([`run_file_path`]).
     Save(PathBuf),
     /// Host the web viewer on `web_port` (0: any free port) and an in-process gRPC server on
     /// `grpc_port` (must be a free, non-zero port). Shares the writer of `Save` sinks. Never
@@ -708,9 +709,33 @@ impl Drop for Recorder {
     }
 }
 
-/// Path of the file of run `run` for a `Save(base)` sink: `base` for run 1, else
-/// `{stem}-run{run}.{ext}` beside it.
-pub fn run_file_path(base: &Path, run: u32) -> PathBuf {
+/// What [`run_file_path`] replaces in a `Save` file name with the run's case name.
+pub const CASE_PLACEHOLDER: &str = "{case}";
+
+/// Path of the file of run `run` of case `case_name` for a `Save(base)` sink: `base` for run
+/// 1, else `{stem}-run{run}.{ext}` beside it; [`CASE_PLACEHOLDER`] in the file name becomes
+/// the case's name (characters outside `[A-Za-z0-9_.-]` as `_`), so that each run's file
+/// names the case it ran.
+pub fn run_file_path(base: &Path, run: u32, case_name: &str) -> PathBuf {
+    let name = base
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let base = &if name.contains(CASE_PLACEHOLDER) {
+        let safe: String = case_name
+            .chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || "_.-".contains(c) {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect();
+        base.with_file_name(name.replace(CASE_PLACEHOLDER, &safe))
+    } else {
+        base.to_path_buf()
+    };
     if run <= 1 {
         return base.to_path_buf();
     }

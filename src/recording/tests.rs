@@ -315,9 +315,25 @@ fn cli_verify(files: &[PathBuf]) -> bool {
 #[test]
 fn run_file_names() {
     let base = Path::new("/tmp/x/sod.rrd");
-    assert_eq!(run_file_path(base, 1), base);
-    assert_eq!(run_file_path(base, 2), Path::new("/tmp/x/sod-run2.rrd"));
-    assert_eq!(run_file_path(Path::new("out"), 3), Path::new("out-run3"));
+    assert_eq!(run_file_path(base, 1, "air-air"), base);
+    assert_eq!(
+        run_file_path(base, 2, "air-air"),
+        Path::new("/tmp/x/sod-run2.rrd")
+    );
+    assert_eq!(
+        run_file_path(Path::new("out"), 3, "x"),
+        Path::new("out-run3")
+    );
+    // A case-named file takes the name of each run's case.
+    let named = Path::new("runs/{case}-20250101-120000.rrd");
+    assert_eq!(
+        run_file_path(named, 1, "air-air"),
+        Path::new("runs/air-air-20250101-120000.rrd")
+    );
+    assert_eq!(
+        run_file_path(named, 3, "chamber air/air"),
+        Path::new("runs/chamber_air_air-20250101-120000-run3.rrd")
+    );
 }
 
 #[test]
@@ -657,6 +673,29 @@ fn next_run_writes_a_second_complete_recording() {
         d2.property_strings
     );
     cli_verify(&[path, second]);
+}
+
+/// The TUI's default file takes each run's case name: a run of another case after a restart
+/// is not filed under the first case's name.
+#[test]
+fn a_case_named_file_follows_the_case_of_each_run() {
+    let dir = tmp_dir("case-named");
+    let base = dir.join(format!("{CASE_PLACEHOLDER}-stamp.rrd"));
+    let mut rec = Recorder::start(&save_opts(&base, 4), &info_1d("air-air")).unwrap();
+    push_all(&rec, frame_1d(0, 50));
+    rec.next_run(&info_1d("chamber-air-air")).unwrap();
+    push_all(&rec, frame_1d(0, 50));
+    let summary = rec.finish().unwrap();
+    assert_eq!(
+        summary.files,
+        vec![
+            dir.join("air-air-stamp.rrd"),
+            dir.join("chamber-air-air-stamp-run2.rrd")
+        ]
+    );
+    for f in &summary.files {
+        assert!(decode(f).has_footer, "{}", f.display());
+    }
 }
 
 #[test]

@@ -170,7 +170,7 @@ fn open_run(
     for target in &cfg.targets {
         match target {
             Target::File(base) => {
-                let path = super::run_file_path(base, run);
+                let path = super::run_file_path(base, run, &info.case_name);
                 let sink = FileSink::new(&path).map_err(|e| RecordingError::File {
                     path: path.clone(),
                     reason: e.to_string(),

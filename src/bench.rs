@@ -568,12 +568,7 @@ fn status_name(s: Status) -> &'static str {
 
 /// Runs one case headless and measures it.
 fn speed_run(case: &Case) -> anyhow::Result<SpeedRun> {
-    let opts = RunOptions {
-        out_dir: None,
-        progress: false,
-        stop: None,
-        stepping: None,
-    };
+    let opts = RunOptions::default();
     let cpu0 = cpu::process_seconds();
     let res = headless::run(case, &opts, &mut NoObserver).with_context(|| {
         format!(

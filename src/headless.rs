@@ -103,6 +103,8 @@ pub struct RunOptions {
     pub stop: Option<Arc<AtomicBool>>,
     /// Set by the run once it steps (before that, a Ctrl-C has nothing to keep: see main).
     pub stepping: Option<Arc<AtomicBool>>,
+    /// Keep warnings in `summary.json` only, not on stderr (a sweep's many runs).
+    pub quiet_warnings: bool,
 }
 
 /// The result of a run, kept in memory for tests and benchmarks.
@@ -242,7 +244,9 @@ pub fn run(
                     && warnings.is_empty()
                     && let Some(w) = courant_warning(&info)
                 {
-                    bar.suspend(|| eprintln!("warning: {w}"));
+                    if !opts.quiet_warnings {
+                        bar.suspend(|| eprintln!("warning: {w}"));
+                    }
                     warnings.push(w);
                 }
                 observer.on_step(&mut sim, exact.as_ref());

@@ -240,6 +240,7 @@ fn run_headless(cli: &Cli, case: &Case) -> anyhow::Result<ExitCode> {
         progress: !cli.quiet,
         stop: Some(stop.clone()),
         stepping: Some(stepping.clone()),
+        ..Default::default()
     };
     let print = |res: &headless::RunResult| {
         print!("{}", headless::table(&res.summary));

@@ -169,16 +169,7 @@ impl Ctx {
         overrides: &[String],
     ) -> anyhow::Result<RunResult> {
         self.bar.set_message(format!("report: {label}"));
-        let res = headless::run(
-            case,
-            &RunOptions {
-                out_dir: None,
-                progress: false,
-                stop: None,
-                stepping: None,
-            },
-            &mut NoObserver,
-        )?;
+        let res = headless::run(case, &RunOptions::default(), &mut NoObserver)?;
         let s = &res.summary;
         let status = match &s.blow_up {
             Some(b) => format!("blow-up: {b}"),

@@ -505,3 +505,58 @@ fn the_slurm_array_runs_on_a_single_node_cluster() {
     let _ = std::fs::remove_dir_all(&builtin);
     let _ = std::fs::remove_dir_all(&root);
 }
+
+#[test]
+fn one_key_draws_a_line_and_the_resolution_a_front() {
+    let dir = fresh("sweep-front");
+    let out = sweep(
+        &[
+            "--case",
+            "cases/air-air.toml",
+            "--vary",
+            "resolution=25,50",
+            "--vary",
+            "alpha_rho=0,1",
+            "--minimise",
+            "l1_rho+0.5*l1_p",
+        ],
+        &dir,
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out));
+    let front = std::fs::read_to_string(dir.join("front.svg")).unwrap();
+    assert!(
+        front.contains("CPU time") && front.contains("\n25\n") && front.contains("\n50\n"),
+        "{front}"
+    );
+    // The weighted objective has heat maps of its own; the case's own point (400 per unit,
+    // alpha_rho 0.5) is one more run.
+    assert!(
+        dir.join("heat-objective-per_unit_length-alpha_rho.svg")
+            .exists()
+    );
+    assert!(dir.join("runs/case/summary.json").exists());
+    let table = csv(&dir);
+    let last = table.lines().last().unwrap();
+    assert!(last.starts_with("case,400,0.5,finished,"), "{table}");
+    let line_dir = fresh("sweep-line");
+    let out = sweep(
+        &[
+            "--case",
+            "cases/air-air.toml",
+            "--set",
+            "resolution.per_unit_length=25",
+            "--vary",
+            "beta_rho=0,1,2",
+        ],
+        &line_dir,
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out));
+    let line = std::fs::read_to_string(line_dir.join("line-l1-beta_rho.svg")).unwrap();
+    assert!(
+        line.starts_with("<svg") && line.contains("l1_rho"),
+        "line figure"
+    );
+    assert!(!line_dir.join("front.svg").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&line_dir);
+}

@@ -486,6 +486,7 @@ fn run_one(sweep: &Sweep, p: &Point, stop: &Arc<AtomicBool>, bar: &indicatif::Pr
         progress: false,
         stop: Some(stop.clone()),
         stepping: None,
+        quiet_warnings: true,
     };
     let res = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         let case = sweep.case_of(p)?;
@@ -557,6 +558,16 @@ fn write_outputs(sweep: &Sweep, collecting: bool) -> anyhow::Result<Ended> {
             r.point.id,
             at(&sweep.grid, &r.point),
             r.message.as_deref().unwrap_or("failed")
+        );
+    }
+    let warned: Vec<&Row> = rows.iter().filter(|r| !r.warnings.is_empty()).collect();
+    if let Some(first) = warned.first() {
+        println!(
+            "  {} run(s) warned (in their summary.json), e.g. run {} ({}): {}",
+            warned.len(),
+            first.point.id,
+            at(&sweep.grid, &first.point),
+            first.warnings[0]
         );
     }
     let figures = write_figures(sweep, &rows)?;

@@ -202,6 +202,8 @@ pub struct Row {
     pub cpu_s: Option<f64>,
     /// What stopped a run that did not finish (not in the CSV).
     pub message: Option<String>,
+    /// The run's warnings (a fixed step past the Courant limit), from `summary.json`.
+    pub warnings: Vec<String>,
 }
 
 /// The row of a run from its `summary.json` as a JSON value.
@@ -252,6 +254,15 @@ pub fn row_from_summary(
         wall_s: num("/wall_s"),
         cpu_s: num("/cpu_s"),
         message,
+        warnings: summary
+            .get("warnings")
+            .and_then(Value::as_array)
+            .map(|w| {
+                w.iter()
+                    .filter_map(|x| x.as_str().map(String::from))
+                    .collect()
+            })
+            .unwrap_or_default(),
     }
 }
 
@@ -277,6 +288,7 @@ pub fn read_row(dir: &Path, point: &Point, metrics: &[Metric], objective: &Objec
         wall_s: None,
         cpu_s: None,
         message,
+        warnings: Vec::new(),
     }
 }
 

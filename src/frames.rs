@@ -103,15 +103,38 @@ pub fn particle_frame(s: &Snapshot, exact: Option<&Exact>, dx: f64) -> ParticleF
     }
 }
 
+/// What the UI shows of a comparison with the exact solution.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Errors {
+    /// L1 of rho, u, p, e (scaled by each field's maximum when asked).
+    pub l1: [f64; 4],
+    /// False once a wave has reached a domain end.
+    pub valid: bool,
+    /// Shock offsets by side, and the contact's, in lattice spacings.
+    pub shocks: Vec<(String, f64)>,
+    pub contact: Option<f64>,
+}
+
+/// The errors of a snapshot against the exact solution.
+pub fn errors(s: &Snapshot, exact: &Exact, dx: f64, scaled: bool) -> Errors {
+    let rep = validation::compare(s, exact, dx);
+    let mut l1 = [f64::NAN; 4];
+    for (k, f) in FIELDS.iter().enumerate() {
+        l1[k] = rep.l1(f, scaled).unwrap_or(f64::NAN);
+    }
+    Errors {
+        l1,
+        valid: rep.valid,
+        shocks: rep.shocks,
+        contact: rep.contact,
+    }
+}
+
 /// L1 errors of rho, u, p, e (scaled by each field's maximum when `scaled`) and whether the
 /// comparison is still valid.
 pub fn l1_errors(s: &Snapshot, exact: &Exact, dx: f64, scaled: bool) -> ([f64; 4], bool) {
-    let rep = validation::compare(s, exact, dx);
-    let mut out = [f64::NAN; 4];
-    for (k, f) in FIELDS.iter().enumerate() {
-        out[k] = rep.l1(f, scaled).unwrap_or(f64::NAN);
-    }
-    (out, rep.valid)
+    let e = errors(s, exact, dx, scaled);
+    (e.l1, e.valid)
 }
 
 /// The scalar series of a recording.

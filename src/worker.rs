@@ -69,6 +69,11 @@ pub struct Status {
     pub l1: Option<[f64; 4]>,
     /// False once a wave of the exact solution has reached a domain end.
     pub exact_valid: bool,
+    /// Shock offsets by side and the contact's offset, in lattice spacings (with `l1`).
+    pub shocks: Vec<(String, f64)>,
+    pub contact: Option<f64>,
+    /// Seconds the solver has spent stepping this run.
+    pub wall_s: f64,
     pub drift: Drift,
     /// Where the recording goes.
     pub recording: Option<String>,
@@ -161,6 +166,8 @@ struct Run {
     error: Option<String>,
     finished_reported: bool,
     courant_warned: bool,
+    /// Time spent in the solver's steps.
+    stepping: Duration,
 }
 
 impl Run {
@@ -174,6 +181,7 @@ impl Run {
             error: None,
             finished_reported: false,
             courant_warned: false,
+            stepping: Duration::ZERO,
         })
     }
 }
@@ -405,15 +413,10 @@ impl Worker {
         self.last_view = Instant::now() - VIEW_EVERY;
     }
 
-    fn l1(&self, s: &crate::sph::Snapshot) -> (Option<[f64; 4]>, bool) {
-        match &self.run.exact {
-            Some(ex) => {
-                let (l1, valid) =
-                    frames::l1_errors(s, ex, self.run.case.dx(), self.run.case.validate.scaled);
-                (Some(l1), valid)
-            }
-            None => (None, true),
-        }
+    fn errors(&self, s: &crate::sph::Snapshot) -> Option<frames::Errors> {
+        let ex = self.run.exact.as_ref()?;
+        let case = &self.run.case;
+        Some(frames::errors(s, ex, case.dx(), case.validate.scaled))
     }
 
     /// A recording frame when one is due (`force` at the end of a run).
@@ -437,7 +440,7 @@ impl Worker {
         let dx = self.run.case.dx();
         let frame = frames::particle_frame(&snap, self.run.exact.as_ref(), dx);
         rec.try_frame(frame);
-        let (l1, _) = self.l1(&snap);
+        let l1 = self.errors(&snap).map(|e| e.l1);
         rec.metrics(frames::metrics(&self.run.sim, l1, self.speed.steps_per_s));
         self.last_frame = Some((step, Instant::now()));
         if self.last_view.elapsed() >= VIEW_EVERY {
@@ -472,10 +475,7 @@ impl Worker {
 
     fn send_status(&mut self, snap: Option<&crate::sph::Snapshot>) {
         self.last_status = Instant::now();
-        let (l1, exact_valid) = match snap {
-            Some(snap) if self.run.exact.is_some() => self.l1(snap),
-            _ => (None, true),
-        };
+        let errors = snap.and_then(|s| self.errors(s));
         let sim = &self.run.sim;
         let status = Status {
             run: self.run_id,
@@ -497,8 +497,14 @@ impl Worker {
             paused: self.paused,
             finished: sim.finished(),
             error: self.run.error.clone(),
-            l1,
-            exact_valid,
+            l1: errors.as_ref().map(|e| e.l1),
+            exact_valid: errors.as_ref().is_none_or(|e| e.valid),
+            shocks: errors
+                .as_ref()
+                .map(|e| e.shocks.clone())
+                .unwrap_or_default(),
+            contact: errors.as_ref().and_then(|e| e.contact),
+            wall_s: self.run.stepping.as_secs_f64(),
             drift: sim.drift(),
             recording: self.recorder.as_ref().and_then(|r| {
                 r.files()
@@ -530,7 +536,10 @@ impl Worker {
             let runnable = self.run.error.is_none() && !self.run.sim.finished();
             if runnable && (!self.paused || self.single_step) {
                 self.single_step = false;
-                match self.run.sim.step() {
+                let started = Instant::now();
+                let stepped = self.run.sim.step();
+                self.run.stepping += started.elapsed();
+                match stepped {
                     Ok(info) => {
                         if self.panic_at == Some(info.step) {
                             panic!("fault injected after step {} (test)", info.step);
@@ -553,6 +562,8 @@ impl Worker {
                         self.last_error = Some(b.to_string());
                         self.record_frame(true);
                         self.log(Level::Error, msg);
+                        // The UI hears of the end with the log line, not up to 100 ms later.
+                        self.last_status = Instant::now() - STATUS_EVERY;
                     }
                 }
             } else {
@@ -567,6 +578,7 @@ impl Worker {
                         self.run.sim.steps()
                     );
                     self.log(Level::Info, msg);
+                    self.last_status = Instant::now() - STATUS_EVERY;
                 }
                 match self.control.recv_timeout(IDLE_WAIT) {
                     Ok(c) => self.pending.push_back(c),

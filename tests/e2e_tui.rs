@@ -96,7 +96,6 @@ fn tui_steers_the_solver_and_leaves_a_complete_recording() {
     let dir = std::env::temp_dir().join(format!("sphview-e2e-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let rrd = dir.join("e2e.rrd");
-    let (master, slave) = openpty();
     let args: Vec<std::ffi::OsString> = [
         "--case",
         "cases/air-air.toml",
@@ -108,27 +107,7 @@ fn tui_steers_the_solver_and_leaves_a_complete_recording() {
     .map(|a| a.into())
     .chain([rrd.clone().into_os_string()])
     .collect();
-    let mut child = spawn_on(&slave, &args);
-    let (tx, rx) = mpsc::channel();
-    let mut reader = std::fs::File::from(master.try_clone().unwrap());
-    std::thread::spawn(move || {
-        let mut buf = [0u8; 65536];
-        while let Ok(n) = reader.read(&mut buf) {
-            if n == 0 || tx.send(buf[..n].to_vec()).is_err() {
-                break;
-            }
-        }
-    });
-    let mut keys = std::fs::File::from(master.try_clone().unwrap());
-    let mut screen = Screen {
-        parser: vt100::Parser::new(
-            std::num::NonZeroU16::new(ROWS).unwrap(),
-            std::num::NonZeroU16::new(COLS).unwrap(),
-            0,
-        ),
-        rx,
-        raw: Vec::new(),
-    };
+    let (mut child, mut screen, mut keys, slave) = start(&args);
     let mut press = |k: &str| {
         keys.write_all(k.as_bytes()).unwrap();
         keys.flush().unwrap();
@@ -137,6 +116,9 @@ fn tui_steers_the_solver_and_leaves_a_complete_recording() {
 
     screen.wait_for("alpha_rho", Duration::from_secs(30));
     screen.wait_for("steps/s", Duration::from_secs(10));
+    // This test steers the running solver: auto-rerun off, an edit goes to the live run.
+    press("a");
+    screen.wait_for("auto-rerun off", Duration::from_secs(10));
     // alpha_rho is the first row: right arrow raises it by 0.1; the solver thread logs the
     // change at the step it takes effect.
     press("\x1b[C");
@@ -150,18 +132,7 @@ fn tui_steers_the_solver_and_leaves_a_complete_recording() {
     press("\x1b[C");
     screen.wait_for("800 per unit length", Duration::from_secs(20));
     press("q");
-    let end = Instant::now() + Duration::from_secs(30);
-    let status = loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            break s;
-        }
-        assert!(
-            Instant::now() < end,
-            "sphview did not quit; screen:\n{}",
-            screen.text()
-        );
-        screen.pump(Duration::from_millis(50));
-    };
+    let status = wait_exit(&mut child, &mut screen);
     screen.pump(Duration::from_millis(200));
     assert!(
         status.success(),
@@ -209,6 +180,177 @@ fn tui_steers_the_solver_and_leaves_a_complete_recording() {
         "{:?}",
         first.log_lines
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `sphview ARGS` in a pseudo-terminal: the child, its screen and a writer for keys.
+fn start(args: &[std::ffi::OsString]) -> (std::process::Child, Screen, std::fs::File, OwnedFd) {
+    let (master, slave) = openpty();
+    let child = spawn_on(&slave, args);
+    let (tx, rx) = mpsc::channel();
+    let mut reader = std::fs::File::from(master.try_clone().unwrap());
+    std::thread::spawn(move || {
+        let mut buf = [0u8; 65536];
+        while let Ok(n) = reader.read(&mut buf) {
+            if n == 0 || tx.send(buf[..n].to_vec()).is_err() {
+                break;
+            }
+        }
+    });
+    let keys = std::fs::File::from(master.try_clone().unwrap());
+    let screen = Screen {
+        parser: vt100::Parser::new(
+            std::num::NonZeroU16::new(ROWS).unwrap(),
+            std::num::NonZeroU16::new(COLS).unwrap(),
+            0,
+        ),
+        rx,
+        raw: Vec::new(),
+    };
+    (child, screen, keys, slave)
+}
+
+/// Waits (30 s at most) for the program to exit, reading its screen meanwhile.
+fn wait_exit(child: &mut std::process::Child, screen: &mut Screen) -> std::process::ExitStatus {
+    let end = Instant::now() + Duration::from_secs(30);
+    loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            return s;
+        }
+        assert!(
+            Instant::now() < end,
+            "sphview did not quit; screen:\n{}",
+            screen.text()
+        );
+        screen.pump(Duration::from_millis(50));
+    }
+}
+
+/// The text between `after` and the next `until` on the screen.
+fn between(text: &str, after: &str, until: &str) -> Option<String> {
+    let rest = &text[text.find(after)? + after.len()..];
+    Some(
+        rest[..rest.find(until).unwrap_or(rest.len())]
+            .trim()
+            .to_string(),
+    )
+}
+
+/// What a new user tries first on a quick 1D case: an edit after the run finished reruns
+/// it, the earlier run stays as a ghost and in the run table, and the one-parameter sweep
+/// finds the least L1(rho) over alpha_rho's range (the same as `sphview sweep` finds) and
+/// adopts it.
+#[test]
+fn a_quick_run_reruns_keeps_its_ghost_and_a_sweep_adopts_its_minimum() {
+    let dir = std::env::temp_dir().join(format!("sphview-e2e-explore-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let args: Vec<std::ffi::OsString> = [
+        "--case",
+        "cases/air-air.toml",
+        "--set",
+        "resolution.per_unit_length=100",
+        "--save",
+    ]
+    .iter()
+    .map(|a| a.into())
+    .chain([dir.join("quick.rrd").into_os_string()])
+    .collect();
+    let (mut child, mut screen, mut keys, _slave) = start(&args);
+    let mut press = |k: &str| {
+        keys.write_all(k.as_bytes()).unwrap();
+        keys.flush().unwrap();
+        std::thread::sleep(Duration::from_millis(80));
+    };
+    // A run has finished since the last restart: its line in the log comes after the
+    // restart's (or there was no restart yet).
+    let wait_finished = |screen: &mut Screen| {
+        let end = Instant::now() + Duration::from_secs(60);
+        loop {
+            let t = screen.text();
+            let fin = t.rfind("finished at t = 2.0000e-1");
+            if fin.is_some() && fin > t.rfind("restarted air-air") {
+                return;
+            }
+            assert!(Instant::now() < end, "no run finished:\n{t}");
+            screen.pump(Duration::from_millis(50));
+        }
+    };
+    screen.wait_for("auto-rerun", Duration::from_secs(30));
+    wait_finished(&mut screen);
+    // The run is over; an edit reruns it from t = 0 at once.
+    press("\x1b[C");
+    screen.wait_for("restarted air-air", Duration::from_secs(10));
+    assert!(
+        screen.text().contains("rerun with a_rho=0.6"),
+        "{}",
+        screen.text()
+    );
+    wait_finished(&mut screen);
+    // The first run stays on the charts as a ghost, named by what differs and its L1.
+    screen.wait_for("ghost a_rho=0.5 L1 ", Duration::from_secs(10));
+    // The run table: both runs finished, the first as loaded, the second with its change.
+    press("t");
+    screen.wait_for("runs of this session (2)", Duration::from_secs(10));
+    let table = screen.text();
+    let row = |n: &str| {
+        table
+            .lines()
+            .find(|l| l.contains(n))
+            .unwrap_or_else(|| panic!("no row {n:?}:\n{table}"))
+            .to_string()
+    };
+    assert!(row("(the case as loaded)").contains("finished"), "{table}");
+    assert!(row("a_rho=0.6").contains("finished"), "{table}");
+    assert!(row("a_rho=0.6").contains(" 2000 "), "{table}");
+    press("\x1b");
+    std::thread::sleep(Duration::from_millis(300));
+    // The sweep of alpha_rho (the selected row) over its range.
+    press("w");
+    screen.wait_for("sweep of alpha_rho done", Duration::from_secs(120));
+    let text = screen.text();
+    let least = between(&text, "done: least L1(rho) ", " at alpha_rho").expect("the least L1");
+    let value = between(&text, &format!("{least} at alpha_rho = "), ";").expect("its value");
+    // The same minimum as the sweep command finds over the same values, headless.
+    let cli = Command::new(env!("CARGO_BIN_EXE_sphview"))
+        .args([
+            "sweep",
+            "--quiet",
+            "--case",
+            "cases/air-air.toml",
+            "--set",
+            "resolution.per_unit_length=100",
+            "--vary",
+            "alpha_rho=0:10:11",
+            "--out",
+        ])
+        .arg(dir.join("cli"))
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&cli.stdout);
+    assert!(
+        out.contains(&format!("at alpha_rho = {value} (run")),
+        "the TUI's least L1 at alpha_rho = {value}; the sweep command: {out}"
+    );
+    let cli_least = between(&out, "least l1_rho: ", " at").unwrap();
+    let cli_least: f64 = cli_least.parse().unwrap();
+    assert_eq!(format!("{cli_least:.3e}"), least, "{out}");
+    // Enter adopts it: the panel shows it, the run restarts with it and ends with the
+    // sweep's L1.
+    press("\r");
+    screen.wait_for(
+        &format!("adopted alpha_rho = {value}"),
+        Duration::from_secs(10),
+    );
+    screen.wait_for(
+        &format!("> alpha_rho           {value}"),
+        Duration::from_secs(10),
+    );
+    wait_finished(&mut screen);
+    screen.wait_for(&format!("rho L1 {cli_least:.2e}"), Duration::from_secs(10));
+    press("q");
+    let status = wait_exit(&mut child, &mut screen);
+    assert!(status.success(), "exit {status:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

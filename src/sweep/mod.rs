@@ -576,7 +576,14 @@ fn write_outputs(sweep: &Sweep, collecting: bool) -> anyhow::Result<Ended> {
         println!("  wrote {}", f.display());
     }
     let obj = &sweep.objective.text;
-    match best(&rows) {
+    // The minimum over the grid (the case's own point, when off the grid, is reported beside
+    // it, not chosen).
+    let grid_rows: Vec<Row> = rows
+        .iter()
+        .filter(|r| r.point.id != CASE_POINT)
+        .cloned()
+        .collect();
+    match best(&grid_rows) {
         Some(b) => {
             let best_path = sweep.dir.join("best.toml");
             let case_row = sweep
@@ -604,7 +611,7 @@ fn write_outputs(sweep: &Sweep, collecting: bool) -> anyhow::Result<Ended> {
                     fmt_value(c.objective),
                     match (b.objective, c.objective) {
                         (Some(x), Some(y)) if y > 0.0 =>
-                            format!(" ({:+.1} % at the minimum)", 100.0 * (x - y) / y),
+                            format!(" (the grid's minimum: {:+.1} %)", 100.0 * (x - y) / y),
                         _ => format!(" ({})", c.outcome.label()),
                     }
                 );

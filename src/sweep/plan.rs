@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use super::BadInput;
 use crate::case::{self, Case};
+use crate::sph::params;
 
 /// Most runs one sweep may hold.
 pub const MAX_RUNS: usize = 100_000;
@@ -17,19 +18,6 @@ const SHORT_KEYS: &[(&str, &str)] = &[
     ("per_unit_length", "resolution.per_unit_length"),
     ("eta", "kernel.eta"),
     ("cutoff", "kernel.cutoff"),
-];
-/// Keys of `[scheme]` that `--vary` takes without the `scheme.` prefix.
-const SCHEME_KEYS: &[&str] = &[
-    "alpha_rho",
-    "beta_rho",
-    "alpha_v",
-    "beta_v",
-    "alpha_e",
-    "beta_e",
-    "mass_flux_in_energy",
-    "mass_flux_field",
-    "grad_h",
-    "mass_flux_between_phases",
 ];
 
 /// One varied key and its values, each as the text `--set` gets.
@@ -81,7 +69,7 @@ pub fn full_key(name: &str, flag: &str) -> Result<String, BadInput> {
     if name.contains('.') {
         return Ok(name.to_string());
     }
-    if SCHEME_KEYS.contains(&name) {
+    if params::field(name).is_some() {
         return Ok(format!("scheme.{name}"));
     }
     if let Some((_, k)) = SHORT_KEYS.iter().find(|(s, _)| *s == name) {
@@ -89,7 +77,11 @@ pub fn full_key(name: &str, flag: &str) -> Result<String, BadInput> {
     }
     Err(BadInput(format!(
         "{flag}: unknown key {name:?}: use a [scheme] key ({}), resolution, eta, cutoff, or a dotted case key such as time.dt or region.1.rho",
-        SCHEME_KEYS.join(", ")
+        params::FIELDS
+            .iter()
+            .map(|f| f.key)
+            .collect::<Vec<_>>()
+            .join(", ")
     )))
 }
 

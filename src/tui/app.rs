@@ -11,7 +11,10 @@ use std::path::{Path, PathBuf};
 
 use crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
 
-use crate::case::Case;
+use super::explore::{
+    self, GridAxis, History, SWEEP_VALUES, Setup, SweepPoint, SweepRequest, SweepState,
+};
+use crate::case::{Case, ReferenceKind};
 use crate::sph::params::{FIELDS, Field, FieldValue, Kind, SchemeParams};
 use crate::worker::{Control, Report, Status, View};
 
@@ -57,6 +60,11 @@ pub const HELP: &[(&str, &str)] = &[
         "  Up/Down, Enter, Esc",
         "case list: select / load and restart / close",
     ),
+    ("a", "auto-rerun on/off (runs under 2 s)"),
+    ("g", "ghosts of earlier runs: 1, 3, none"),
+    ("t", "table of this session's runs"),
+    ("w", "sweep the selected coefficient"),
+    ("  Enter, z, Esc", "sweep: adopt minimum / zoom in / cancel"),
     ("?", "this help (Esc or ? closes it)"),
     ("q, Esc, Ctrl-C", "quit"),
 ];
@@ -152,6 +160,10 @@ pub enum Mode {
     },
     /// The help overlay.
     Help,
+    /// The table of this session's runs.
+    RunTable,
+    /// The one-parameter sweep's plot (the sweep runs on while it is open).
+    Sweep,
     /// The user asked to quit: the event loop ends.
     Quit,
 }
@@ -185,9 +197,20 @@ pub enum Action {
     Restart,
     OpenCaseList,
     ToggleHelp,
+    ToggleAutoRerun,
+    CycleGhosts,
+    OpenRunTable,
+    /// Sweep the selected coefficient.
+    StartSweep,
+    /// Sweep again between the minimum's neighbours.
+    Zoom,
     Quit,
     /// A message from the solver thread.
     Report(Report),
+    /// A finished run of the one-parameter sweep.
+    SweepPoint(SweepPoint),
+    /// The grid reference along +x, once loaded (or why it could not be).
+    GridAxis(Result<GridAxis, String>),
     /// Time passes (about every `TICK_MS`).
     Tick,
 }
@@ -223,7 +246,21 @@ pub fn action_for(key: KeyEvent, mode: &Mode) -> Option<Action> {
             KeyCode::Char('r') => Action::Restart,
             KeyCode::Char('c') => Action::OpenCaseList,
             KeyCode::Char('?') => Action::ToggleHelp,
+            KeyCode::Char('a') => Action::ToggleAutoRerun,
+            KeyCode::Char('g') => Action::CycleGhosts,
+            KeyCode::Char('t') => Action::OpenRunTable,
+            KeyCode::Char('w') => Action::StartSweep,
             KeyCode::Char('q') | KeyCode::Esc => Action::Quit,
+            _ => return None,
+        }),
+        Mode::RunTable => Some(match key.code {
+            KeyCode::Esc | KeyCode::Char('q') | KeyCode::Char('t') => Action::Cancel,
+            _ => return None,
+        }),
+        Mode::Sweep => Some(match key.code {
+            KeyCode::Enter => Action::Confirm,
+            KeyCode::Char('z') => Action::Zoom,
+            KeyCode::Esc | KeyCode::Char('q') => Action::Cancel,
             _ => return None,
         }),
         Mode::Editing { .. } => Some(match key.code {
@@ -279,14 +316,40 @@ pub struct App {
     /// Id of the last restart asked for: reports of older runs are dropped.
     run_id: u64,
     cases_dir: PathBuf,
+    /// The case as loaded (from the command line or the case list): what the run table and
+    /// the ghosts name changes against.
+    base: Setup,
+    history: History,
+    /// An edit reruns a quick run from t = 0 (on by default in 1D).
+    auto_rerun: bool,
+    sweep: Option<SweepState>,
+    /// A sweep for the event loop to start.
+    sweep_request: Option<SweepRequest>,
+    sweeps: u64,
+    /// The grid reference along +x (2D cases with one), and the request for it.
+    grid_axis: Option<GridAxis>,
+    grid_request: Option<(u64, Case)>,
+    grid_id: u64,
 }
 
 impl App {
     /// The UI for a run of `case` (which the solver thread is already running).
     pub fn new(case: Case) -> App {
         let cases_dir = default_cases_dir(&case.source);
-        App {
+        let base = Setup::of(&case, &case.params());
+        let mut history = History::default();
+        history.start(0, base.clone(), None);
+        let mut app = App {
             params: case.params(),
+            auto_rerun: case.dim == 1,
+            base,
+            history,
+            sweep: None,
+            sweep_request: None,
+            sweeps: 0,
+            grid_axis: None,
+            grid_request: None,
+            grid_id: 0,
             case,
             selected: 0,
             mode: Mode::Normal,
@@ -300,7 +363,9 @@ impl App {
             last_status_tick: 0,
             run_id: 0,
             cases_dir,
-        }
+        };
+        app.ask_grid_axis();
+        app
     }
 
     /// Lists case files under `dir` instead of the `cases/` the current case came from.
@@ -359,6 +424,42 @@ impl App {
     pub fn cases_dir(&self) -> &Path {
         &self.cases_dir
     }
+    /// The case as loaded, before any edit.
+    pub fn base(&self) -> &Setup {
+        &self.base
+    }
+    /// Every run of this session, and the ghosts of the last few.
+    pub fn history(&self) -> &History {
+        &self.history
+    }
+    /// What the current run is.
+    pub fn setup(&self) -> Setup {
+        Setup::of(&self.case, &self.params)
+    }
+    pub fn auto_rerun(&self) -> bool {
+        self.auto_rerun
+    }
+    /// The one-parameter sweep, running or done.
+    pub fn sweep(&self) -> Option<&SweepState> {
+        self.sweep.as_ref()
+    }
+    /// The id of the sweep that should be running (none when it is done or cancelled: the
+    /// event loop then drops its handle, which stops it).
+    pub fn sweep_id(&self) -> Option<u64> {
+        self.sweep.as_ref().filter(|s| !s.finished()).map(|s| s.id)
+    }
+    /// The sweep the user asked for, for the event loop to start.
+    pub fn take_sweep_request(&mut self) -> Option<SweepRequest> {
+        self.sweep_request.take()
+    }
+    /// The grid reference along +x, when the case has one and it has loaded.
+    pub fn grid_axis(&self) -> Option<&GridAxis> {
+        self.grid_axis.as_ref()
+    }
+    /// The case whose grid reference the event loop should load.
+    pub fn take_grid_request(&mut self) -> Option<(u64, Case)> {
+        self.grid_request.take()
+    }
 
     /// Sends queued commands in order with `send` (false: the queue is full); stops at the
     /// first refusal and keeps it and the rest for the next call. Returns how many went.
@@ -378,6 +479,8 @@ impl App {
     pub fn update(&mut self, action: Action) {
         match action {
             Action::Report(r) => return self.on_report(r),
+            Action::SweepPoint(p) => return self.on_sweep_point(p),
+            Action::GridAxis(g) => return self.on_grid_axis(g),
             Action::Tick => {
                 self.ticks += 1;
                 return;
@@ -398,6 +501,12 @@ impl App {
                     self.mode = Mode::Help;
                 }
             }
+            Mode::RunTable => {
+                if !matches!(action, Action::Cancel) {
+                    self.mode = Mode::RunTable;
+                }
+            }
+            Mode::Sweep => self.update_sweep(action),
             Mode::Quit => self.mode = Mode::Quit,
         }
     }
@@ -439,11 +548,29 @@ impl App {
             }
             Action::OpenCaseList => self.open_case_list(),
             Action::ToggleHelp => self.mode = Mode::Help,
+            Action::ToggleAutoRerun => {
+                self.auto_rerun = !self.auto_rerun;
+                self.info(if self.auto_rerun {
+                    "auto-rerun on: an edit reruns a run that reaches t_end within 2 s from t = 0"
+                } else {
+                    "auto-rerun off: an edit applies to the running solver at its next step"
+                });
+            }
+            Action::CycleGhosts => {
+                self.history.cycle_ghosts();
+                let n = self.history.show_ghosts;
+                self.info(format!("ghosts: the last {n} run(s) stay on the charts"));
+            }
+            Action::OpenRunTable => self.mode = Mode::RunTable,
+            Action::StartSweep => self.start_sweep(row, None),
             Action::Cancel
+            | Action::Zoom
             | Action::Input(_)
             | Action::Backspace
             | Action::Quit
             | Action::Report(_)
+            | Action::SweepPoint(_)
+            | Action::GridAxis(_)
             | Action::Tick => {}
         }
     }
@@ -488,8 +615,11 @@ impl App {
                 match Case::load(&path, &[]) {
                     Ok(case) => {
                         self.params = case.params();
+                        self.base = Setup::of(&case, &case.params());
                         let what = format!("load {}", path.display());
                         self.restart_with(case, &what);
+                        self.grid_axis = None;
+                        self.ask_grid_axis();
                     }
                     Err(e) => {
                         self.error(format!("cannot load: {e}"));
@@ -505,9 +635,10 @@ impl App {
     fn on_report(&mut self, report: Report) {
         match report {
             // Reports of an older run (sent before the worker saw the restart).
-            Report::Status(s) if s.run < self.run_id => {}
+            Report::Status(s) if s.run < self.run_id => self.history.update(&s),
             Report::View(_) if self.status.is_none() && self.run_id > 0 => {}
             Report::Status(s) => {
+                self.history.update(&s);
                 // Follow the solver when its own state changes (a step ends in a pause, a
                 // restart resumes); otherwise keep what the user last asked for.
                 if self
@@ -642,8 +773,164 @@ impl App {
     }
 
     fn send_params(&mut self) {
+        if self.auto_rerun && self.quick_run() {
+            let case = self.case.clone();
+            let what = format!("rerun with {}", self.params.label());
+            return self.restart_with(case, &what);
+        }
         self.push(Control::SetParams(self.params));
         self.info(format!("set {}", self.params.label()));
+    }
+
+    /// Whether a run of the current case, resolution and eta reaches t_end quickly: the
+    /// newest run of them that has finished, or the current one's pace so far.
+    fn quick_run(&self) -> bool {
+        let now = self.setup();
+        self.history
+            .runs
+            .iter()
+            .rev()
+            .filter(|r| {
+                r.setup.case_name == now.case_name
+                    && r.setup.per_unit_length == now.per_unit_length
+                    && r.setup.eta == now.eta
+            })
+            .find_map(|r| r.expected_s())
+            .is_some_and(|s| s <= explore::QUICK_RUN_S)
+    }
+
+    /// Starts a sweep of `row`'s coefficient over its range (or over `values`).
+    fn start_sweep(&mut self, row: Row, values: Option<Vec<f64>>) {
+        let Row::Scheme(field) = row else {
+            return self.error(format!(
+                "w sweeps a scheme coefficient; {} is not one",
+                row.name()
+            ));
+        };
+        let Some((lo, hi)) = field.range() else {
+            return self.error(format!(
+                "w sweeps a coefficient; {} is {}",
+                field.key,
+                row.allowed()
+            ));
+        };
+        if self.case.reference.kind == ReferenceKind::None {
+            return self.error(format!(
+                "{} has no reference (reference.kind = \"none\"): a sweep has no error to minimise",
+                self.case.name
+            ));
+        }
+        let values = values.unwrap_or_else(|| explore::values_over(lo, hi, SWEEP_VALUES));
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        // The threads the live run does not need: all once it has finished.
+        let live_done = self
+            .status
+            .as_ref()
+            .is_some_and(|s| s.finished || s.error.is_some());
+        let threads = if live_done { cores } else { (cores - 1).max(1) };
+        self.sweeps += 1;
+        let mut case = self.case.clone();
+        case.set_params(&self.params);
+        let req = SweepRequest {
+            id: self.sweeps,
+            case,
+            field,
+            values,
+            threads,
+        };
+        self.info(format!(
+            "sweep of {} over [{}, {}]: {} headless runs of {} on {threads} thread(s); Esc cancels",
+            field.key,
+            req.values[0],
+            req.values[req.values.len() - 1],
+            req.values.len(),
+            self.case.name
+        ));
+        self.sweep = Some(SweepState::new(&req));
+        self.sweep_request = Some(req);
+        self.mode = Mode::Sweep;
+    }
+
+    fn update_sweep(&mut self, action: Action) {
+        match action {
+            Action::Confirm => {
+                let Some(s) = &self.sweep else {
+                    return;
+                };
+                let Some((_, v, l1)) = s.minimum() else {
+                    self.mode = Mode::Sweep;
+                    return self.info("no run of the sweep has finished yet");
+                };
+                let field = s.field;
+                self.sweep = None;
+                self.info(format!(
+                    "adopted {} = {v} (the sweep's least L1(rho), {l1:.3e})",
+                    field.key
+                ));
+                if field.set(&mut self.params, FieldValue::Number(v)) {
+                    self.send_params();
+                }
+            }
+            Action::Zoom => {
+                let zoomed = self
+                    .sweep
+                    .as_ref()
+                    .and_then(|s| Some((s.field, s.zoomed()?)));
+                match zoomed {
+                    Some((field, values)) => self.start_sweep(Row::Scheme(field), Some(values)),
+                    None => {
+                        self.mode = Mode::Sweep;
+                        self.info("nothing to zoom into yet");
+                    }
+                }
+            }
+            Action::Cancel => {
+                if self.sweep_id().is_some() {
+                    self.info("sweep cancelled");
+                }
+                self.sweep = None;
+            }
+            _ => self.mode = Mode::Sweep,
+        }
+    }
+
+    fn on_sweep_point(&mut self, p: SweepPoint) {
+        let Some(s) = &mut self.sweep else {
+            return;
+        };
+        s.take(p);
+        if s.finished() {
+            let msg = match s.minimum() {
+                Some((_, v, l1)) => format!(
+                    "sweep of {} done: least L1(rho) {l1:.3e} at {} = {v}; Enter adopts it",
+                    s.field.key, s.field.key
+                ),
+                None => format!("sweep of {} done: no run finished", s.field.key),
+            };
+            self.info(msg);
+        }
+    }
+
+    /// Asks for the grid reference along +x when the case has one (2D).
+    fn ask_grid_axis(&mut self) {
+        if self.case.dim == 2 && self.case.reference.kind == ReferenceKind::Grid {
+            self.grid_id += 1;
+            self.grid_request = Some((self.grid_id, self.case.clone()));
+            self.info(
+                "grid reference: loading it for the +x profiles (computed once, then cached)",
+            );
+        }
+    }
+
+    fn on_grid_axis(&mut self, g: Result<GridAxis, String>) {
+        match g {
+            Ok(g) if g.id == self.grid_id => {
+                self.info(format!("grid reference along +x loaded (t = {})", g.t));
+                self.grid_axis = Some(g);
+            }
+            Ok(_) => {}
+            Err(e) => self.error(e),
+        }
     }
 
     fn set_resolution(&mut self, per_unit_length: i64) {
@@ -664,8 +951,19 @@ impl App {
         if let Err(e) = case.validate() {
             return self.error(format!("{what} refused: {e}"));
         }
+        let other_case = case.name != self.case.name
+            || case.resolution.per_unit_length != self.case.resolution.per_unit_length
+            || case.kernel.eta != self.case.kernel.eta;
+        if other_case && self.sweep.take().is_some() {
+            self.info("sweep cancelled: the case changed");
+            if self.mode == Mode::Sweep {
+                self.mode = Mode::Normal;
+            }
+        }
         self.case = case;
         self.run_id += 1;
+        self.history
+            .start(self.run_id, self.setup(), self.view.as_ref());
         self.push(Control::Restart(Box::new(self.case.clone()), self.run_id));
         // What the old run reported no longer applies, nor what it may still send.
         self.status = None;
@@ -1447,6 +1745,247 @@ mod tests {
         assert_eq!(
             default_cases_dir(Path::new("y.toml")),
             PathBuf::from("cases")
+        );
+    }
+
+    /// A status of run `run` of `app`'s case.
+    fn run_status(app: &App, run: u64, t: f64, wall_s: f64, finished: bool) -> Status {
+        Status {
+            run,
+            case_name: app.case().name.clone(),
+            t,
+            t_end: app.case().time.t_end,
+            step: 10,
+            wall_s,
+            finished,
+            params: *app.params(),
+            per_unit_length: app.case().resolution.per_unit_length,
+            eta: app.case().kernel.eta,
+            l1: Some([2e-3, 3e-3, 4e-3, 5e-3]),
+            shocks: vec![("right".into(), 0.7)],
+            contact: Some(-0.6),
+            ..Default::default()
+        }
+    }
+
+    fn profile_view(level: f64) -> View {
+        View::Profiles {
+            x: vec![0.0, 0.5, 1.0],
+            fields: [vec![level; 3], vec![0.0; 3], vec![1.0; 3], vec![2.0; 3]],
+            exact_x: vec![],
+            exact: None,
+        }
+    }
+
+    #[test]
+    fn an_edit_after_a_quick_run_reruns_it_and_keeps_a_ghost() {
+        let mut app = air();
+        assert!(app.auto_rerun(), "on by default in 1D");
+        app.update(Action::Report(Report::Status(run_status(
+            &app, 0, 0.2, 0.3, true,
+        ))));
+        app.update(Action::Report(Report::View(profile_view(1.0))));
+        press(&mut app, KeyCode::Right);
+        // A finished 0.3 s run: the edit restarts it from t = 0 with the new value.
+        let c = the_restart(&app);
+        assert_eq!(c.params().alpha_rho, 0.6);
+        assert!(!app.outbox().any(|c| matches!(c, Control::SetParams(_))));
+        let h = app.history();
+        assert_eq!(h.runs.len(), 2);
+        assert_eq!(h.runs[0].outcome, explore::RunOutcome::Finished);
+        assert_eq!(h.runs[0].shocks, vec![("right".to_string(), 0.7)]);
+        assert_eq!(h.runs[1].setup.changes_from(app.base()), "a_rho=0.6");
+        let ghost = h.shown_ghosts().next().expect("the first run's ghost");
+        assert_eq!(ghost.fields[0], vec![1.0; 3]);
+        assert_eq!(ghost.label(&app.setup(), 0), "a_rho=0.5 L1 2.00e-3");
+        // Ghosts: 1, 3, none.
+        press(&mut app, KeyCode::Char('g'));
+        assert_eq!(app.history().show_ghosts, explore::MAX_GHOSTS);
+        press(&mut app, KeyCode::Char('g'));
+        assert_eq!(app.history().shown_ghosts().count(), 0);
+        // Turned off, an edit goes to the running solver.
+        app.flush_outbox(|_| true);
+        press(&mut app, KeyCode::Char('a'));
+        assert!(!app.auto_rerun());
+        press(&mut app, KeyCode::Right);
+        assert_eq!(the_set_params(&app).alpha_rho, 0.7);
+        assert_eq!(app.history().runs.len(), 2);
+    }
+
+    #[test]
+    fn a_slow_run_takes_the_edit_live_and_2d_starts_without_auto_rerun() {
+        let mut app = air();
+        // 0.01 of 0.2 in 0.5 s: about 10 s to t_end.
+        app.update(Action::Report(Report::Status(run_status(
+            &app, 0, 0.01, 0.5, false,
+        ))));
+        press(&mut app, KeyCode::Right);
+        assert_eq!(the_set_params(&app).alpha_rho, 0.6);
+        assert!(!app.outbox().any(|c| matches!(c, Control::Restart(..))));
+        let chamber = App::new(load("chamber-air-air.toml"));
+        assert!(!chamber.auto_rerun());
+        // A 2D case with a grid reference asks for it once.
+        let mut chamber = chamber;
+        let (id, case) = chamber.take_grid_request().expect("a grid request");
+        assert_eq!((id, case.name.as_str()), (1, "chamber-air-air"));
+        assert!(chamber.take_grid_request().is_none());
+        assert!(air().take_grid_request().is_none());
+    }
+
+    #[test]
+    fn a_restart_before_t_end_marks_the_run_interrupted() {
+        let mut app = air();
+        app.update(Action::Report(Report::Status(run_status(
+            &app, 0, 0.05, 0.1, false,
+        ))));
+        press(&mut app, KeyCode::Char('r'));
+        let h = app.history();
+        assert_eq!(h.runs[0].outcome, explore::RunOutcome::Interrupted);
+        assert_eq!(h.runs[1].outcome, explore::RunOutcome::Running);
+        // A late status of the old run still running does not revive it; one that says it
+        // reached t_end before the solver took the restart is believed.
+        app.update(Action::Report(Report::Status(run_status(
+            &app, 0, 0.06, 0.12, false,
+        ))));
+        assert_eq!(
+            app.history().runs[0].outcome,
+            explore::RunOutcome::Interrupted
+        );
+        assert_eq!(app.history().runs[0].t, 0.05);
+        app.update(Action::Report(Report::Status(run_status(
+            &app, 0, 0.2, 0.4, true,
+        ))));
+        assert_eq!(app.history().runs[0].outcome, explore::RunOutcome::Finished);
+        assert!(
+            app.status().is_none(),
+            "the old run's status is not the new one's"
+        );
+        press(&mut app, KeyCode::Char('t'));
+        assert_eq!(app.mode(), &Mode::RunTable);
+        press(&mut app, KeyCode::Esc);
+        assert_eq!(app.mode(), &Mode::Normal);
+    }
+
+    fn point(app: &App, index: usize, l1: Option<f64>) -> SweepPoint {
+        SweepPoint {
+            sweep: app.sweep().map_or(0, |s| s.id),
+            index,
+            outcome: if l1.is_some() {
+                crate::sweep::Outcome::Finished
+            } else {
+                crate::sweep::Outcome::BlowUp
+            },
+            l1_rho: l1,
+            message: None,
+        }
+    }
+
+    #[test]
+    fn the_sweep_runs_the_range_finds_the_least_and_adopts_it() {
+        let mut app = air();
+        app.update(Action::Report(Report::Status(run_status(
+            &app, 0, 0.2, 0.3, true,
+        ))));
+        press(&mut app, KeyCode::Char('w'));
+        assert_eq!(app.mode(), &Mode::Sweep);
+        let req = app.take_sweep_request().expect("a sweep request");
+        assert!(app.take_sweep_request().is_none());
+        assert_eq!(req.field.key, "alpha_rho");
+        assert_eq!(req.values, explore::values_over(0.0, 10.0, SWEEP_VALUES));
+        assert_eq!(req.values[1], 1.0);
+        assert_eq!(req.case.name, "air-air");
+        assert_eq!(app.sweep_id(), Some(req.id));
+        // Points come in out of order; a blow-up has no value.
+        let l1 = |v: f64| 1e-3 * (1.0 + (v - 3.0).powi(2));
+        for k in [4, 0, 3, 10, 2] {
+            let p = point(&app, k, (k != 10).then(|| l1(req.values[k])));
+            app.update(Action::SweepPoint(p));
+        }
+        assert_eq!(app.sweep().unwrap().minimum(), Some((3, 3.0, l1(3.0))));
+        // A point of another sweep is dropped.
+        let mut stale = point(&app, 1, Some(1e-9));
+        stale.sweep += 7;
+        app.update(Action::SweepPoint(stale));
+        assert_eq!(app.sweep().unwrap().done(), 5);
+        // Zoom: a new sweep between the minimum's neighbours.
+        press(&mut app, KeyCode::Char('z'));
+        let zoom = app.take_sweep_request().expect("a zoomed sweep");
+        assert_eq!(zoom.values.first(), Some(&2.0));
+        assert_eq!(zoom.values.last(), Some(&4.0));
+        assert_ne!(zoom.id, req.id);
+        for (k, &v) in zoom.values.iter().enumerate() {
+            app.update(Action::SweepPoint(point(&app, k, Some(l1(v - 0.6)))));
+        }
+        assert!(app.sweep().unwrap().finished());
+        assert_eq!(app.sweep_id(), None, "a finished sweep stops");
+        assert!(
+            last_log(&app).contains("Enter adopts"),
+            "{}",
+            last_log(&app)
+        );
+        app.flush_outbox(|_| true);
+        press(&mut app, KeyCode::Enter);
+        assert_eq!(app.mode(), &Mode::Normal);
+        assert_eq!(app.params().alpha_rho, 3.6);
+        // Adopted on a quick case: rerun at once.
+        assert_eq!(the_restart(&app).params().alpha_rho, 3.6);
+        assert!(app.sweep().is_none());
+    }
+
+    #[test]
+    fn a_sweep_is_cancelled_by_esc_or_a_change_of_case_and_needs_a_coefficient() {
+        let mut app = air();
+        press(&mut app, KeyCode::Char('w'));
+        assert!(app.sweep_id().is_some());
+        press(&mut app, KeyCode::Esc);
+        assert_eq!(app.mode(), &Mode::Normal);
+        assert!(app.sweep_id().is_none() && app.sweep().is_none());
+        assert!(!app.should_quit(), "Esc closed the sweep, not the app");
+        assert_eq!(last_log(&app), "sweep cancelled");
+        press(&mut app, KeyCode::Char('w'));
+        assert!(app.sweep_id().is_some());
+        press(&mut app, KeyCode::Esc);
+        select(&mut app, Row::Resolution);
+        press(&mut app, KeyCode::Char('w'));
+        assert!(
+            app.take_sweep_request().is_some(),
+            "the first sweep's request"
+        );
+        assert!(app.take_sweep_request().is_none());
+        assert!(last_log(&app).contains("not one"), "{}", last_log(&app));
+        select(&mut app, scheme("mass_flux_in_energy"));
+        press(&mut app, KeyCode::Char('w'));
+        assert!(app.take_sweep_request().is_none());
+        assert!(
+            last_log(&app).contains("mass_flux_in_energy is on or off"),
+            "{}",
+            last_log(&app)
+        );
+        // A change of case cancels a running sweep.
+        select(&mut app, scheme("beta_rho"));
+        press(&mut app, KeyCode::Char('w'));
+        assert_eq!(
+            app.take_sweep_request().map(|r| r.field.key),
+            Some("beta_rho")
+        );
+        app.update(Action::Report(Report::Status(run_status(
+            &app, 0, 0.2, 0.3, true,
+        ))));
+        app.mode = Mode::Normal;
+        select(&mut app, Row::Resolution);
+        press(&mut app, KeyCode::Right);
+        assert!(app.sweep().is_none());
+        assert!(app.log().any(|l| l == "sweep cancelled: the case changed"));
+        // No reference: nothing to minimise.
+        let mut c = load("air-air.toml");
+        c.reference.kind = ReferenceKind::None;
+        let mut none = App::new(c);
+        press(&mut none, KeyCode::Char('w'));
+        assert!(none.take_sweep_request().is_none());
+        assert!(
+            last_log(&none).contains("no reference"),
+            "{}",
+            last_log(&none)
         );
     }
 }

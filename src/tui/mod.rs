@@ -11,6 +11,7 @@
 //! to the log and is printed to stderr after the terminal is restored.
 
 pub mod app;
+pub mod explore;
 pub mod ui;
 
 use std::panic::{self, PanicHookInfo};
@@ -66,6 +67,10 @@ fn event_loop(
 ) -> anyhow::Result<()> {
     let tick = Duration::from_millis(app::TICK_MS);
     let mut last_tick = Instant::now();
+    // The one-parameter sweep and the grid reference run on threads of their own.
+    let (sweep_tx, sweep_rx) = std::sync::mpsc::channel();
+    let mut sweep: Option<explore::SweepHandle> = None;
+    let (grid_tx, grid_rx) = std::sync::mpsc::channel();
     // Draw when something changed, and at least every tick (20 times a second): a frame costs
     // the solver's cores a little, so an idle screen is not redrawn 40 times a second.
     let mut dirty = true;
@@ -105,6 +110,33 @@ fn event_loop(
         }
         for msg in hook.peek_other_panics() {
             app.update(Action::Report(Report::Log(msg)));
+        }
+
+        if let Some(req) = app.take_sweep_request() {
+            // A new sweep replaces the old one (dropping its handle stops it).
+            sweep = match explore::spawn_sweep(req, sweep_tx.clone()) {
+                Ok(h) => Some(h),
+                Err(e) => {
+                    app.update(Action::Report(Report::Log(format!(
+                        "error: cannot start the sweep: {e:#}"
+                    ))));
+                    None
+                }
+            };
+        }
+        if sweep.as_ref().is_some_and(|h| app.sweep_id() != Some(h.id)) {
+            sweep = None;
+        }
+        while let Ok(p) = sweep_rx.try_recv() {
+            app.update(Action::SweepPoint(p));
+            dirty = true;
+        }
+        if let Some((id, case)) = app.take_grid_request() {
+            explore::spawn_grid_axis(id, case, grid_tx.clone());
+        }
+        while let Ok(g) = grid_rx.try_recv() {
+            app.update(Action::GridAxis(g));
+            dirty = true;
         }
 
         if last_tick.elapsed() >= tick {

@@ -12,11 +12,12 @@ use ratatui::style::{Color, Modifier, Style};
 use ratatui::symbols::Marker;
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{
-    Axis, Block, Chart, Clear, Dataset, GraphType, List, ListItem, ListState, Paragraph,
-    StatefulWidget, Widget, Wrap,
+    Axis, Block, Cell, Chart, Clear, Dataset, GraphType, List, ListItem, ListState, Paragraph,
+    Row as TableRow, StatefulWidget, Table, Widget, Wrap,
 };
 
 use super::app::{App, HELP, Mode, Row, STALE_TICKS, TICK_MS};
+use super::explore::RunOutcome;
 use crate::sph::params::{FieldValue, SchemeParams};
 use crate::worker::{Status, View};
 
@@ -43,6 +44,8 @@ impl Widget for &App {
             Mode::CaseList { files, selected } => {
                 render_case_list(self, files, *selected, area, buf)
             }
+            Mode::RunTable => render_run_table(self, area, buf),
+            Mode::Sweep => render_sweep(self, area, buf),
             _ => {}
         }
     }
@@ -216,7 +219,7 @@ fn message_line(app: &App) -> Line<'static> {
         );
     }
     Line::styled(
-        "Up/Down select  Left/Right change  Enter type  space pause  s step  r restart  c cases  ? help",
+        "Up/Down select  Left/Right change  Enter type  space pause  s step  r restart  c cases  w sweep  t runs  ? help",
         Style::new().fg(Color::DarkGray),
     )
 }
@@ -252,7 +255,11 @@ fn pending(app: &App, row: Row) -> bool {
 }
 
 fn render_params(app: &App, area: Rect, buf: &mut Buffer) {
-    let block = Block::bordered().title(" parameters ");
+    let mut title = " parameters ".to_string();
+    if app.auto_rerun() {
+        title.push_str("· auto-rerun ");
+    }
+    let block = Block::bordered().title(title);
     let inner = block.inner(area);
     block.render(area, buf);
     if inner.is_empty() {
@@ -350,7 +357,7 @@ fn render_view(app: &App, area: Rect, buf: &mut Buffer) {
                 y_range: *y_range,
                 values: rho,
             };
-            render_plane(&raster, axis_x, axis_fields, area, buf);
+            render_plane(app, &raster, axis_x, axis_fields, area, buf);
         }
         _ => {
             let block = Block::bordered().title(" fields ");
@@ -380,7 +387,14 @@ fn render_profiles(
     let [c, d] = Layout::horizontal([Constraint::Fill(1); 2]).areas(bottom);
     for (k, cell) in [a, b, c, d].into_iter().enumerate() {
         let particles = points(x, &fields[k]);
-        let exact_points = exact.map(|e| points(exact_x, &e[k])).unwrap_or_default();
+        let mut lines = ghost_lines(app, k);
+        if let Some(e) = exact {
+            lines.push(Overlay {
+                name: "exact".into(),
+                points: points(exact_x, &e[k]),
+                style: Style::new().fg(Color::Yellow),
+            });
+        }
         let mut title = vec![Span::styled(
             format!(" {} ", FIELD_NAMES[k]),
             Style::new().add_modifier(Modifier::BOLD),
@@ -394,8 +408,29 @@ fn render_profiles(
                 ));
             }
         }
-        field_chart(Line::from(title), &particles, &exact_points, cell, buf);
+        field_chart(Line::from(title), &particles, &lines, cell, buf);
     }
+}
+
+/// A line under a chart's particles: the exact solution, the grid reference or a ghost.
+struct Overlay {
+    name: String,
+    points: Vec<(f64, f64)>,
+    style: Style,
+}
+
+/// The ghosts of earlier runs for field `k`, faint, each named by what it changed and its L1.
+fn ghost_lines(app: &App, k: usize) -> Vec<Overlay> {
+    let now = app.setup();
+    app.history()
+        .shown_ghosts()
+        .enumerate()
+        .map(|(n, g)| Overlay {
+            name: format!("ghost {}", g.label(&now, k)),
+            points: points(&g.x, &g.fields[k]),
+            style: Style::new().fg(if n == 0 { Color::Gray } else { Color::DarkGray }),
+        })
+        .collect()
 }
 
 /// Finite `(x, y)` pairs.
@@ -407,11 +442,12 @@ fn points(x: &[f64], y: &[f64]) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// One field against x: particles as a scatter, the exact solution (if any) as a line.
+/// One field against x: particles as a scatter over lines (the exact solution or the grid
+/// reference, ghosts of earlier runs), with a legend naming them.
 fn field_chart(
     title: Line<'_>,
     particles: &[(f64, f64)],
-    exact: &[(f64, f64)],
+    lines: &[Overlay],
     area: Rect,
     buf: &mut Buffer,
 ) {
@@ -420,19 +456,18 @@ fn field_chart(
         block.render(area, buf);
         return;
     }
-    let all = || particles.iter().chain(exact);
+    let all = || particles.iter().chain(lines.iter().flat_map(|l| &l.points));
     let xb = padded_bounds(all().map(|p| p.0), 0.0);
     let yb = padded_bounds(all().map(|p| p.1), 0.05);
-    let grey = Style::new().fg(Color::DarkGray);
-    let mut datasets = Vec::with_capacity(2);
-    if !exact.is_empty() {
+    let mut datasets = Vec::with_capacity(lines.len() + 1);
+    for l in lines.iter().filter(|l| !l.points.is_empty()) {
         datasets.push(
             Dataset::default()
-                .name("exact")
+                .name(l.name.clone())
                 .marker(Marker::Braille)
                 .graph_type(GraphType::Line)
-                .style(Style::new().fg(Color::Yellow))
-                .data(exact),
+                .style(l.style)
+                .data(&l.points),
         );
     }
     datasets.push(
@@ -445,20 +480,19 @@ fn field_chart(
     );
     Chart::new(datasets)
         .block(block)
-        .x_axis(
-            Axis::default()
-                .bounds(xb)
-                .labels([fmt_sig(xb[0], 3), fmt_sig(xb[1], 3)])
-                .style(grey),
-        )
-        .y_axis(
-            Axis::default()
-                .bounds(yb)
-                .labels([fmt_sig(yb[0], 3), fmt_sig(yb[1], 3)])
-                .style(grey),
-        )
-        .hidden_legend_constraints((Constraint::Ratio(1, 3), Constraint::Ratio(1, 3)))
+        .x_axis(bounded_axis(xb))
+        .y_axis(bounded_axis(yb))
+        // Room for a ghost's name beside the particles'.
+        .hidden_legend_constraints((Constraint::Ratio(3, 4), Constraint::Ratio(2, 3)))
         .render(area, buf);
+}
+
+/// A grey axis over `b`, labelled at its ends.
+fn bounded_axis(b: [f64; 2]) -> Axis<'static> {
+    Axis::default()
+        .bounds(b)
+        .labels([fmt_sig(b[0], 3), fmt_sig(b[1], 3)])
+        .style(Style::new().fg(Color::DarkGray))
 }
 
 /// `[min, max]` of the finite values, widened by `pad` of the span; never empty or inverted.
@@ -554,6 +588,7 @@ impl Raster<'_> {
 }
 
 fn render_plane(
+    app: &App,
     raster: &Raster,
     axis_x: &[f64],
     axis_fields: &[Vec<f64>; 4],
@@ -587,7 +622,15 @@ fn render_plane(
             ),
             Span::raw("on +x axis "),
         ]);
-        field_chart(title, &points(axis_x, &axis_fields[k]), &[], cell, buf);
+        let mut lines = ghost_lines(app, k);
+        if let Some(g) = app.grid_axis() {
+            lines.push(Overlay {
+                name: format!("grid t={}", fmt_num(g.t)),
+                points: points(&g.x, &g.fields[k]),
+                style: Style::new().fg(Color::Yellow),
+            });
+        }
+        field_chart(title, &points(axis_x, &axis_fields[k]), &lines, cell, buf);
     }
 }
 
@@ -746,6 +789,176 @@ fn centred(area: Rect, w: u16, h: u16) -> Rect {
         w,
         h,
     )
+}
+
+/// `+0.74` spacings, or blank.
+fn offset(v: Option<f64>) -> String {
+    v.map(|d| format!("{d:+.2}")).unwrap_or_default()
+}
+
+/// One row per run of this session: what it changed from the case, its errors, its cost and
+/// how it ended.
+fn render_run_table(app: &App, area: Rect, buf: &mut Buffer) {
+    let runs = &app.history().runs;
+    let header = TableRow::new(
+        [
+            "#",
+            "changes from the case",
+            "L1 rho",
+            "L1 u",
+            "L1 p",
+            "shock",
+            "contact",
+            "steps",
+            "wall s",
+            "outcome",
+        ]
+        .map(|h| Cell::from(h).style(Style::new().add_modifier(Modifier::BOLD))),
+    );
+    let popup = centred(
+        area,
+        area.width.saturating_sub(6).min(132),
+        area.height.saturating_sub(4),
+    );
+    let shown = (popup.height as usize).saturating_sub(4);
+    let rows: Vec<TableRow> = runs
+        .iter()
+        .skip(runs.len().saturating_sub(shown))
+        .map(|r| {
+            let changes = r.setup.changes_from(app.base());
+            let l1 = |k: usize| r.l1.map(|l| fmt_sci(l[k])).unwrap_or_default();
+            let shock = r
+                .shocks
+                .iter()
+                .map(|(side, d)| format!("{}{d:+.2}", side.chars().next().unwrap_or('?')))
+                .collect::<Vec<_>>()
+                .join(" ");
+            let style = match r.outcome {
+                RunOutcome::BlowUp => Style::new().fg(Color::Red),
+                RunOutcome::Running => Style::new().fg(Color::Cyan),
+                _ => Style::new(),
+            };
+            TableRow::new(vec![
+                Cell::from(r.id.to_string()),
+                Cell::from(if changes.is_empty() {
+                    "(the case as loaded)".to_string()
+                } else {
+                    changes
+                }),
+                Cell::from(l1(0)),
+                Cell::from(l1(1)),
+                Cell::from(l1(2)),
+                Cell::from(shock),
+                Cell::from(offset(r.contact)),
+                Cell::from(r.steps.to_string()),
+                Cell::from(format!("{:.2}", r.wall_s)),
+                Cell::from(r.outcome.label()),
+            ])
+            .style(style)
+        })
+        .collect();
+    let widths = [
+        Constraint::Length(3),
+        Constraint::Fill(1),
+        Constraint::Length(9),
+        Constraint::Length(9),
+        Constraint::Length(9),
+        Constraint::Length(13),
+        Constraint::Length(7),
+        Constraint::Length(7),
+        Constraint::Length(7),
+        Constraint::Length(11),
+    ];
+    Clear.render(popup, buf);
+    Widget::render(
+        Table::new(rows, widths).header(header).block(
+            Block::bordered()
+                .title(format!(" runs of this session ({}) ", runs.len()))
+                .title_bottom(" offsets in lattice spacings; Esc or t closes "),
+        ),
+        popup,
+        buf,
+    );
+}
+
+/// The one-parameter sweep: L1(rho) against the value as the runs come in, the minimum
+/// marked.
+fn render_sweep(app: &App, area: Rect, buf: &mut Buffer) {
+    let Some(s) = app.sweep() else {
+        return;
+    };
+    let popup = centred(
+        area,
+        area.width.saturating_sub(8).min(110),
+        area.height.saturating_sub(6).min(30),
+    );
+    Clear.render(popup, buf);
+    let block = Block::bordered()
+        .title(format!(
+            " sweep of {} on {}: {}/{} runs ",
+            s.field.key,
+            s.case_name,
+            s.done(),
+            s.values.len()
+        ))
+        .title_bottom(" Enter adopts the minimum  z zooms in around it  Esc cancels ");
+    let inner = block.inner(popup);
+    block.render(popup, buf);
+    if inner.height < 4 {
+        return;
+    }
+    let [chart_area, text_area] =
+        Layout::vertical([Constraint::Fill(1), Constraint::Length(2)]).areas(inner);
+    let pts: Vec<(f64, f64)> = s
+        .results
+        .iter()
+        .zip(&s.values)
+        .filter_map(|(r, &v)| Some((v, r.as_ref()?.l1_rho?)))
+        .filter(|p| p.1.is_finite())
+        .collect();
+    let least = s.minimum();
+    let least_pt: Vec<(f64, f64)> = least.map(|(_, v, l)| vec![(v, l)]).unwrap_or_default();
+    let xb = padded_bounds(s.values.iter().copied(), 0.02);
+    let yb = padded_bounds(pts.iter().map(|p| p.1), 0.08);
+    Chart::new(vec![
+        Dataset::default()
+            .name("L1(rho)")
+            .marker(Marker::Braille)
+            .graph_type(GraphType::Line)
+            .style(Style::new().fg(Color::Cyan))
+            .data(&pts),
+        Dataset::default()
+            .name("least")
+            .marker(Marker::Block)
+            .graph_type(GraphType::Scatter)
+            .style(Style::new().fg(Color::Red))
+            .data(&least_pt),
+    ])
+    .x_axis(bounded_axis(xb).title(s.field.key))
+    .y_axis(bounded_axis(yb))
+    .render(chart_area, buf);
+    let unfinished = s
+        .results
+        .iter()
+        .flatten()
+        .filter(|r| r.l1_rho.is_none())
+        .count();
+    let mut text = match least {
+        Some((_, v, l)) => format!("least L1(rho) {l:.3e} at {} = {v}", s.field.key),
+        None => "no run finished yet".to_string(),
+    };
+    if unfinished > 0 {
+        text.push_str(&format!("; {unfinished} run(s) did not finish (blow-up)"));
+    }
+    if !s.finished() {
+        text.push_str("; running...");
+    }
+    Paragraph::new(Line::styled(
+        text,
+        Style::new().add_modifier(Modifier::BOLD),
+    ))
+    .wrap(Wrap { trim: true })
+    .render(text_area, buf);
 }
 
 fn render_help(area: Rect, buf: &mut Buffer) {
@@ -967,6 +1180,7 @@ mod tests {
             exact_valid: true,
             drift: Default::default(),
             recording: Some("runs/air-air-test.rrd".into()),
+            ..Default::default()
         }
     }
 

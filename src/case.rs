@@ -1,11 +1,17 @@
 //! Case files: TOML read with serde (unknown keys rejected), `--set key=value` overrides, and
 //! one validation pass whose messages name the file, the key, the value and what is allowed.
+//! What the reader itself refuses (a value of the wrong type, a key unknown or missing) is
+//! told the same way, with the dotted key (`phase[0].gamma`) and its line and column (`keys`).
 
 use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
 use crate::sph::params::{self, FieldValue, SchemeParams};
+
+mod keys;
+mod regions;
+pub use regions::{box_energy, exact_region_measures, region_at};
 
 /// Most particles a case may ask for: about 400 bytes a particle, so 2e7 is 8 GB.
 pub const MAX_PARTICLES: usize = 20_000_000;
@@ -24,8 +30,14 @@ pub enum CaseError {
         col: usize,
         message: String,
     },
-    #[error("{file}: {message}")]
-    Schema { file: String, message: String },
+    /// A value of the wrong type, a key the case file does not know, or one it lacks.
+    /// `place` is the file with the line and column where known.
+    #[error("{place}: {message}")]
+    Key {
+        place: String,
+        key: String,
+        message: String,
+    },
     #[error("{file}: {key} = {value}: {allowed}")]
     Invalid {
         file: String,
@@ -237,6 +249,10 @@ impl ValidateSection {
 pub struct OutputSection {
     pub frame_every_steps: i64,
     pub frame_every_ms: i64,
+    /// The fields a recording plots (default: `crate::frames::frame_fields`); fewer make
+    /// smaller recordings.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fields: Option<Vec<String>>,
 }
 
 impl Default for OutputSection {
@@ -244,6 +260,7 @@ impl Default for OutputSection {
         OutputSection {
             frame_every_steps: 20,
             frame_every_ms: 100,
+            fields: None,
         }
     }
 }
@@ -261,18 +278,18 @@ impl Case {
 
     /// Parses case text (`file` names it in messages).
     pub fn from_toml(text: &str, file: &str, overrides: &[String]) -> Result<Case, CaseError> {
-        // Parse the text as written first, so that errors carry a line and column.
-        let mut case: Case = toml::from_str(text).map_err(|e| syntax_error(text, file, &e))?;
+        // Read the text as written first, so that errors carry a line and column.
+        let de = toml::Deserializer::parse(text).map_err(|e| syntax_error(text, file, &e))?;
+        let table = || toml::from_str::<toml::Table>(text).unwrap_or_default();
+        let mut case: Case = serde_path_to_error::deserialize(de)
+            .map_err(|e| keys::key_error(e, file, Some(text), &table()))?;
         if !overrides.is_empty() {
-            let mut table: toml::Table =
-                toml::from_str(text).map_err(|e| syntax_error(text, file, &e))?;
+            let mut table = table();
             for arg in overrides {
                 apply_override(&mut table, arg)?;
             }
-            case = Case::deserialize(toml::Value::Table(table)).map_err(|e| CaseError::Schema {
-                file: format!("{file} (after --set)"),
-                message: one_line(e.message()),
-            })?;
+            case = serde_path_to_error::deserialize(toml::Value::Table(table.clone()))
+                .map_err(|e| keys::key_error(e, file, None, &table))?;
         }
         case.source = PathBuf::from(file);
         case.validate()?;
@@ -603,6 +620,22 @@ impl Case {
                 "must be a whole number of milliseconds from 0 to 3600000",
             ));
         }
+        if let Some(fields) = &o.fields {
+            let known = crate::frames::available_fields(self.dim as usize);
+            let allowed = || format!("a list of one or more of {}", known.join(", "));
+            if fields.is_empty() {
+                return Err(self.invalid("output.fields", "[]", &allowed()));
+            }
+            for (i, f) in fields.iter().enumerate() {
+                if !known.contains(&f.as_str()) || fields[..i].contains(f) {
+                    return Err(self.invalid(
+                        "output.fields",
+                        format!("{fields:?}"),
+                        &format!("{} ({f:?} is unknown or repeated)", allowed()),
+                    ));
+                }
+            }
+        }
         Ok(())
     }
 }
@@ -659,7 +692,7 @@ impl Case {
                 ));
             }
         }
-        let energy = crate::sedov::compare::box_energy(self);
+        let energy = box_energy(self);
         if !(energy.is_finite() && energy > 0.0) {
             return Err(self.invalid(
                 "region",
@@ -691,15 +724,9 @@ impl Case {
 }
 
 fn syntax_error(text: &str, file: &str, e: &toml::de::Error) -> CaseError {
-    let (line, col) = match e.span() {
-        Some(span) => {
-            let before = &text[..span.start.min(text.len())];
-            let line = before.matches('\n').count() + 1;
-            let col = before.len() - before.rfind('\n').map_or(0, |p| p + 1) + 1;
-            (line, col)
-        }
-        None => (0, 0),
-    };
+    let (line, col) = e
+        .span()
+        .map_or((0, 0), |span| keys::line_col(text, span.start));
     CaseError::Syntax {
         file: file.to_string(),
         line,

@@ -1,4 +1,4 @@
-//! The numerical core: number-density SPH (`../shared/docs/scheme.md`), generic over the
+//! The numerical core: number-density SPH (`docs/scheme.md`), generic over the
 //! dimension. Plain synchronous code: no threads of its own, no I/O, no terminal, no Rerun.
 //! One file per term of the scheme; `simulation.rs` composes them in the pair loop.
 
@@ -8,16 +8,21 @@ pub mod density_rate;
 pub mod dim;
 pub mod eos;
 pub mod grad_h;
+mod integrator;
 pub mod kernel;
+pub mod lane;
 pub mod mass_flux;
 pub mod neighbours;
 pub mod pairs;
 pub mod params;
 pub mod pressure;
+mod rates;
+pub mod role;
 pub mod setup;
 pub mod signal;
 pub mod simd;
 pub mod simulation;
+mod sweep;
 pub mod viscosity;
 
 use glam::DVec2;

@@ -345,7 +345,14 @@ fn bad_input_names_the_flag_the_key_and_the_range() {
             &["--vary", "resolution=100,abc"],
             &["--vary", "resolution.per_unit_length"],
         ),
-        (&["--vary", "alpha_rho=0,1", "--jobs", "0"], &["--jobs"]),
+        (
+            &["--vary", "alpha_rho=0,1", "--jobs", "0"],
+            &["--jobs 0", "from 1 to 1024"],
+        ),
+        (
+            &["--vary", "alpha_rho=0,1", "--jobs", "5000"],
+            &["--jobs 5000"],
+        ),
         (&[], &["nothing to vary"]),
     ];
     for (args, want) in cases {

@@ -40,6 +40,9 @@ pub use table::{
     Metric, Objective, Outcome, Row, TIMING_COLUMNS, best, csv, metrics, read_row, row_from_summary,
 };
 
+/// Most runs at once (or threads of a large run) `--jobs` may ask for.
+pub const MAX_JOBS: usize = 1024;
+
 /// What `--minimise` is unless told.
 pub const DEFAULT_OBJECTIVE: &str = "l1_rho";
 
@@ -215,8 +218,13 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<Ended> {
         )
         .into());
     };
-    if let Some(0) = args.jobs {
-        return Err(BadInput("--jobs must be at least 1".into()).into());
+    if let Some(j) = args.jobs
+        && !(1..=MAX_JOBS).contains(&j)
+    {
+        return Err(BadInput(format!(
+            "--jobs {j}: allowed a whole number from 1 to {MAX_JOBS}"
+        ))
+        .into());
     }
     let text = std::fs::read_to_string(&args.case).map_err(|e| crate::case::CaseError::Io {
         file: args.case.display().to_string(),

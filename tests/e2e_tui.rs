@@ -302,6 +302,18 @@ fn tui_shows_a_failed_recording_and_runs_on() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A child process killed when dropped (a failed assertion unwinds through it).
+struct KillOnDrop(std::process::Child);
+
+impl Drop for KillOnDrop {
+    fn drop(&mut self) {
+        if self.0.try_wait().ok().flatten().is_none() {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+}
+
 /// The text between `after` and the next `until` on the screen.
 fn between(text: &str, after: &str, until: &str) -> Option<String> {
     let rest = &text[text.find(after)? + after.len()..];
@@ -333,7 +345,8 @@ fn a_quick_run_reruns_keeps_its_ghost_and_a_sweep_adopts_its_minimum() {
     .chain([dir.join("quick.rrd").into_os_string()])
     .collect();
     let (master, slave) = openpty();
-    let mut child = spawn_on(&slave, &args);
+    // Killed if the test fails half-way, so no TUI is left running.
+    let mut child = KillOnDrop(spawn_on(&slave, &args));
     let mut screen = Screen::of(&master);
     let mut keys = std::fs::File::from(master.try_clone().unwrap());
     let mut press = |k: &str| {
@@ -428,7 +441,7 @@ fn a_quick_run_reruns_keeps_its_ghost_and_a_sweep_adopts_its_minimum() {
     wait_finished(&mut screen);
     screen.wait_for(&format!("rho L1 {cli_least:.2e}"), Duration::from_secs(10));
     press("q");
-    let status = screen.wait_exit(&mut child);
+    let status = screen.wait_exit(&mut child.0);
     assert!(status.success(), "exit {status:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }

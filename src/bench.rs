@@ -19,7 +19,7 @@
 //! atomically; a table's files are written as soon as it is complete.
 
 mod cpu;
-mod plot;
+pub(crate) mod plot;
 mod table;
 
 use std::path::{Path, PathBuf};
@@ -568,12 +568,7 @@ fn status_name(s: Status) -> &'static str {
 
 /// Runs one case headless and measures it.
 fn speed_run(case: &Case) -> anyhow::Result<SpeedRun> {
-    let opts = RunOptions {
-        out_dir: None,
-        progress: false,
-        stop: None,
-        stepping: None,
-    };
+    let opts = RunOptions::default();
     let cpu0 = cpu::process_seconds();
     let res = headless::run(case, &opts, &mut NoObserver).with_context(|| {
         format!(

@@ -48,6 +48,9 @@ pub struct Summary {
     pub status: Status,
     pub blow_up: Option<BlowUp>,
     pub wall_s: f64,
+    /// CPU seconds of the run's stepping (`crate::cputime`: its thread's inside a one-thread
+    /// pool, else the process's); null where the clock cannot be read.
+    pub cpu_s: Option<f64>,
     pub threads: usize,
     pub particle_steps_per_s: f64,
     pub pair_interactions_per_s: f64,
@@ -108,6 +111,8 @@ pub struct RunOptions {
     pub stop: Option<Arc<AtomicBool>>,
     /// Set by the run once it steps (before that, a Ctrl-C has nothing to keep: see main).
     pub stepping: Option<Arc<AtomicBool>>,
+    /// Keep warnings in `summary.json` only, not on stderr (a sweep's many runs).
+    pub quiet_warnings: bool,
 }
 
 /// The result of a run, kept in memory for tests and benchmarks.
@@ -229,6 +234,7 @@ pub fn run(
         flag.store(true, Ordering::Relaxed);
     }
     let start = Instant::now();
+    let cpu = crate::cputime::Stopwatch::start();
     let mut pairs = 0u64;
     let mut active_sum = 0.0;
     let mut max_courant: f64 = 0.0;
@@ -255,7 +261,9 @@ pub fn run(
                     && warnings.is_empty()
                     && let Some(w) = courant_warning(&info)
                 {
-                    bar.suspend(|| eprintln!("warning: {w}"));
+                    if !opts.quiet_warnings {
+                        bar.suspend(|| eprintln!("warning: {w}"));
+                    }
                     warnings.push(w);
                 }
                 observer.on_step(&mut sim, exact.as_ref());
@@ -269,6 +277,7 @@ pub fn run(
         }
     }
     let wall_s = start.elapsed().as_secs_f64();
+    let cpu_s = cpu.seconds();
     bar.finish_and_clear();
     let message = match (&status, &blow_up) {
         (Status::BlowUp, Some(b)) => b.to_string(),
@@ -317,6 +326,7 @@ pub fn run(
         status,
         blow_up,
         wall_s,
+        cpu_s,
         threads: rayon::current_num_threads(),
         particle_steps_per_s: sim.len() as f64 * sim.steps() as f64 / wall_s.max(1e-9),
         pair_interactions_per_s: pairs as f64 / wall_s.max(1e-9),

@@ -29,8 +29,9 @@ use anyhow::Context as _;
 use indicatif::ProgressBar;
 
 use crate::case::Case;
-use crate::headless::{self, NoObserver, RunOptions, Status};
+use crate::headless::{self, RunOptions};
 use crate::sph::{AnySimulation, Snapshot};
+use crate::status::{NoObserver, Outcome};
 use table::{Cell, Table};
 
 /// Which speed-against-error ladder to run.
@@ -558,11 +559,11 @@ fn say(bar: &ProgressBar, text: &str) {
     bar.suspend(|| println!("{text}"));
 }
 
-fn status_name(s: Status) -> &'static str {
+fn status_name(s: Outcome) -> &'static str {
     match s {
-        Status::Finished => "finished",
-        Status::BlowUp => "blow-up",
-        Status::Interrupted => "interrupted",
+        Outcome::Finished => "finished",
+        Outcome::BlowUp => "blow-up",
+        Outcome::Interrupted => "interrupted",
     }
 }
 
@@ -578,7 +579,7 @@ fn speed_run(case: &Case) -> anyhow::Result<SpeedRun> {
     })?;
     let cpu_s = cpu::elapsed(cpu0, cpu::process_seconds());
     let s = &res.summary;
-    let finished = s.status == Status::Finished;
+    let finished = s.status == Outcome::Finished;
     let scaled = case.validate.scaled;
     // Errors only of a run that reached t_end with the exact comparison still valid.
     let errors = s.errors.as_ref().filter(|e| finished && e.valid);

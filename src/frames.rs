@@ -5,8 +5,8 @@
 use crate::case::Case;
 use crate::recording::{ExactProfile, Metrics, ParticleFrame, RecordingOutcome, RunInfo};
 use crate::sph::{AnySimulation, Snapshot};
+use crate::status::View;
 use crate::validation::{self, Exact, FIELDS};
-use crate::worker::View;
 
 /// Points of the exact solution drawn as a line.
 const EXACT_POINTS: usize = 801;
@@ -362,7 +362,7 @@ impl RecordObserver {
     }
 }
 
-impl crate::headless::Observer for RecordObserver {
+impl crate::status::Observer for RecordObserver {
     fn on_start(&mut self, sim: &AnySimulation) {
         if let Some(w) = preflight(
             &self.case,
@@ -389,16 +389,16 @@ impl crate::headless::Observer for RecordObserver {
         &mut self,
         sim: &mut AnySimulation,
         exact: Option<&Exact>,
-        status: crate::headless::Status,
+        status: crate::status::Outcome,
         message: &str,
     ) {
         if self.last.is_none_or(|(s, _)| s < sim.steps()) {
             self.frame(sim, exact);
         }
         let level = match status {
-            crate::headless::Status::Finished => crate::recording::Level::Info,
-            crate::headless::Status::Interrupted => crate::recording::Level::Warn,
-            crate::headless::Status::BlowUp => crate::recording::Level::Error,
+            crate::status::Outcome::Finished => crate::recording::Level::Info,
+            crate::status::Outcome::Interrupted => crate::recording::Level::Warn,
+            crate::status::Outcome::BlowUp => crate::recording::Level::Error,
         };
         self.recorder
             .text(sim.steps(), sim.time(), level, message.to_string());
@@ -418,7 +418,7 @@ impl crate::headless::Observer for RecordObserver {
 /// `summary.json` says why.
 pub struct FailedRecording(pub RecordingOutcome);
 
-impl crate::headless::Observer for FailedRecording {
+impl crate::status::Observer for FailedRecording {
     fn on_step(&mut self, _sim: &mut AnySimulation, _exact: Option<&Exact>) {}
     fn recording(&mut self) -> Option<RecordingOutcome> {
         Some(self.0.clone())

@@ -14,16 +14,8 @@ use crate::grid::{self, GridComparison};
 use crate::recording::RecordingOutcome;
 use crate::sedov::compare::{self as sedov, SedovComparison, SedovReference};
 use crate::sph::{AnySimulation, BlowUp, Drift, SchemeParams, Snapshot, StepInfo};
+use crate::status::{Observer, Outcome};
 use crate::validation::{self, ErrorReport, Exact};
-
-/// How a run ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Status {
-    Finished,
-    BlowUp,
-    Interrupted,
-}
 
 /// Mass of one region: particles against the exact value.
 #[derive(Debug, Clone, Serialize)]
@@ -45,7 +37,7 @@ pub struct Summary {
     pub steps: u64,
     pub t: f64,
     pub t_end: f64,
-    pub status: Status,
+    pub status: Outcome,
     pub blow_up: Option<BlowUp>,
     pub wall_s: f64,
     /// CPU seconds of the run's stepping (`crate::cputime`: its thread's inside a one-thread
@@ -189,31 +181,6 @@ pub fn grid_compare(s: &Snapshot, g: &GridReference, dx: f64) -> GridComparison 
     }
 }
 
-/// Per-step observer (a recording, for instance); called after every step.
-pub trait Observer {
-    /// Before the first step.
-    fn on_start(&mut self, _sim: &AnySimulation) {}
-    fn on_step(&mut self, sim: &mut AnySimulation, exact: Option<&Exact>);
-    fn on_end(
-        &mut self,
-        _sim: &mut AnySimulation,
-        _exact: Option<&Exact>,
-        _status: Status,
-        _message: &str,
-    ) {
-    }
-    /// After `on_end`: closes the recording and says how it came out, for `summary.json`.
-    fn recording(&mut self) -> Option<RecordingOutcome> {
-        None
-    }
-}
-
-/// No observer.
-pub struct NoObserver;
-impl Observer for NoObserver {
-    fn on_step(&mut self, _sim: &mut AnySimulation, _exact: Option<&Exact>) {}
-}
-
 /// Runs a case to its end time (or a blow-up, or a stop request).
 pub fn run(
     case: &Case,
@@ -238,7 +205,7 @@ pub fn run(
     let mut pairs = 0u64;
     let mut active_sum = 0.0;
     let mut max_courant: f64 = 0.0;
-    let mut status = Status::Finished;
+    let mut status = Outcome::Finished;
     let mut blow_up = None;
     let mut warnings = Vec::new();
     let fixed_dt = case.time.dt.is_some();
@@ -249,7 +216,7 @@ pub fn run(
             .as_ref()
             .is_some_and(|s| s.load(Ordering::Relaxed))
         {
-            status = Status::Interrupted;
+            status = Outcome::Interrupted;
             break;
         }
         match sim.step() {
@@ -270,7 +237,7 @@ pub fn run(
                 crate::progress::set(&bar, info.t, t_end);
             }
             Err(b) => {
-                status = Status::BlowUp;
+                status = Outcome::BlowUp;
                 blow_up = Some(b);
                 break;
             }
@@ -280,8 +247,8 @@ pub fn run(
     let cpu_s = cpu.seconds();
     bar.finish_and_clear();
     let message = match (&status, &blow_up) {
-        (Status::BlowUp, Some(b)) => b.to_string(),
-        (Status::Interrupted, _) => format!("interrupted at t = {:e}", sim.time()),
+        (Outcome::BlowUp, Some(b)) => b.to_string(),
+        (Outcome::Interrupted, _) => format!("interrupted at t = {:e}", sim.time()),
         _ => "finished".to_string(),
     };
     observer.on_end(&mut sim, exact.as_ref(), status, &message);
@@ -350,10 +317,10 @@ pub fn run(
             .collect(),
         exact_valid: errors.as_ref().map(|e| e.valid),
         validation_failures: match (&errors, &grid_errors) {
-            (Some(e), _) if status == Status::Finished => validation::check_thresholds(case, e),
-            (None, Some(g)) if status == Status::Finished => grid_thresholds(case, g),
+            (Some(e), _) if status == Outcome::Finished => validation::check_thresholds(case, e),
+            (None, Some(g)) if status == Outcome::Finished => grid_thresholds(case, g),
             _ => match &sedov_errors {
-                Some(c) if status == Status::Finished => sedov::thresholds(case, c),
+                Some(c) if status == Outcome::Finished => sedov::thresholds(case, c),
                 _ => Vec::new(),
             },
         },
@@ -715,7 +682,7 @@ pub fn table(s: &Summary) -> String {
         }
     }
     if s.validation_failures.is_empty() {
-        if (s.errors.is_some() || s.sedov_errors.is_some()) && s.status == Status::Finished {
+        if (s.errors.is_some() || s.sedov_errors.is_some()) && s.status == Outcome::Finished {
             let _ = writeln!(o, "  validate: passed");
         }
     } else {

@@ -17,6 +17,7 @@ pub mod report;
 pub mod riemann;
 pub mod sedov;
 pub mod sph;
+pub mod status;
 pub mod sweep;
 pub mod tui;
 pub mod validation;

@@ -9,8 +9,9 @@ use clap::Parser;
 
 use sphview::case::{Case, CaseError};
 use sphview::frames::{self, FailedRecording, RecordObserver};
-use sphview::headless::{self, NoObserver, OutputError, RunOptions, Status};
+use sphview::headless::{self, OutputError, RunOptions};
 use sphview::recording::{Recorder, RecorderOptions, RecordingError, RecordingOutcome, Sink};
+use sphview::status::{NoObserver, Outcome};
 use sphview::worker;
 
 const EXAMPLES: &str = "\
@@ -343,10 +344,10 @@ fn run_headless(cli: &Cli, case: &Case) -> anyhow::Result<ExitCode> {
     drop(recorder);
     let res = res?;
     Ok(match res.summary.status {
-        Status::BlowUp => ExitCode::from(3),
-        Status::Interrupted => ExitCode::from(130),
-        Status::Finished if lost => ExitCode::from(LOST),
-        Status::Finished if !res.summary.validation_failures.is_empty() => ExitCode::from(1),
-        Status::Finished => ExitCode::SUCCESS,
+        Outcome::BlowUp => ExitCode::from(3),
+        Outcome::Interrupted => ExitCode::from(130),
+        Outcome::Finished if lost => ExitCode::from(LOST),
+        Outcome::Finished if !res.summary.validation_failures.is_empty() => ExitCode::from(1),
+        Outcome::Finished => ExitCode::SUCCESS,
     })
 }

@@ -24,7 +24,8 @@ use indicatif::ProgressBar;
 use serde::Serialize;
 
 use crate::case::Case;
-use crate::headless::{self, NoObserver, RunOptions, RunResult};
+use crate::headless::{self, RunOptions, RunResult};
+use crate::status::NoObserver;
 use table::{Table, num};
 
 /// Rerun the study's benchmarks and write a report (Markdown, SVG figures, CSV data).
@@ -126,7 +127,7 @@ pub struct RunRecord {
 /// it stopped).
 pub(crate) fn labelled(label: &str, res: &RunResult) -> String {
     match res.summary.status {
-        headless::Status::Finished => label.to_string(),
+        crate::status::Outcome::Finished => label.to_string(),
         _ => format!("{label} [STOPPED at t = {:.4e}]", res.summary.t),
     }
 }

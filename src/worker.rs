@@ -1,5 +1,5 @@
 //! The solver thread: owns the simulation, takes `Control` commands from the UI, sends small
-//! `Status` and `View` messages back over bounded channels, and hands particle frames to the
+//! `Progress` and `View` messages back over bounded channels, and hands particle frames to the
 //! recording directly (never through the UI). A thin threaded wrapper over the synchronous
 //! core: the core itself stays free of threads.
 
@@ -12,7 +12,8 @@ use crate::case::Case;
 use crate::frames;
 use crate::recording::{Level, Recorder, RecorderOptions, RecordingOutcome};
 use crate::sph::params::FIELDS;
-use crate::sph::{AnySimulation, Drift, SchemeParams};
+use crate::sph::{AnySimulation, SchemeParams};
+use crate::status::{Progress, View};
 use crate::validation::{self, Exact};
 
 /// How often the UI gets a status line and a view.
@@ -30,7 +31,7 @@ pub enum Control {
     /// New dissipation parameters, applied at the next step.
     SetParams(SchemeParams),
     /// Start over with this case (a new resolution, eta or case file); a new recording.
-    /// A fresh run of this case; the number is the run's id, echoed in `Status::run`.
+    /// A fresh run of this case; the number is the run's id, echoed in `Progress::run`.
     Restart(Box<Case>, u64),
     Pause,
     Resume,
@@ -39,81 +40,10 @@ pub enum Control {
     Quit,
 }
 
-/// Where the run stands, sent a few times a second.
-#[derive(Debug, Clone, Default)]
-pub struct Status {
-    /// The id of the `Restart` this run came from (0: the first run), so a UI can drop what
-    /// an older run reported after it asked for a new one.
-    pub run: u64,
-    pub case_name: String,
-    pub case_file: PathBuf,
-    pub dim: usize,
-    pub particles: usize,
-    /// Fluid particles, and those that took work in the last step (`sph::activity`).
-    pub fluid: usize,
-    pub active: usize,
-    pub step: u64,
-    pub t: f64,
-    pub t_end: f64,
-    pub dt: f64,
-    /// Solver steps per second over the last second of running.
-    pub steps_per_s: f64,
-    pub pairs_per_s: f64,
-    pub frames_recorded: u64,
-    pub frames_dropped: u64,
-    pub params: SchemeParams,
-    pub eta: f64,
-    pub per_unit_length: i64,
-    pub paused: bool,
-    pub finished: bool,
-    /// The blow-up or other error that stopped the run.
-    pub error: Option<String>,
-    /// L1 errors of rho, u, p, e against the exact solution (1D with an exact reference).
-    pub l1: Option<[f64; 4]>,
-    /// False once a wave of the exact solution has reached a domain end.
-    pub exact_valid: bool,
-    /// Shock offsets by side and the contact's offset, in lattice spacings (with `l1`).
-    pub shocks: Vec<(String, f64)>,
-    pub contact: Option<f64>,
-    /// Seconds the solver has spent stepping this run.
-    pub wall_s: f64,
-    pub drift: Drift,
-    /// Where the recording goes.
-    pub recording: Option<String>,
-    /// What keeps the recording from being whole now (a file that cannot be written, a viewer
-    /// that cannot be reached); the solver runs on.
-    pub recording_error: Option<String>,
-}
-
-/// A small picture of the fields for the terminal (a few thousand numbers at most).
-#[derive(Debug, Clone)]
-pub enum View {
-    /// 1D: fluid particles sorted by x, and the exact solution on a fine grid if there is one.
-    Profiles {
-        x: Vec<f64>,
-        /// rho, u, p, e per particle.
-        fields: [Vec<f64>; 4],
-        exact_x: Vec<f64>,
-        exact: Option<[Vec<f64>; 4]>,
-    },
-    /// 2D: density binned on a `width x height` raster (row-major, `y` up, no holes: see
-    /// `frames::raster`) over `[x_min, x_max] x [y_min, y_max]`, and the fluid particles near the positive x
-    /// semi-axis (`|y| < dx`, x > 0) with rho, u, p, e.
-    Plane {
-        width: usize,
-        height: usize,
-        x_range: (f64, f64),
-        y_range: (f64, f64),
-        rho: Vec<f64>,
-        axis_x: Vec<f64>,
-        axis_fields: [Vec<f64>; 4],
-    },
-}
-
 /// A message from the solver thread.
 #[derive(Debug, Clone)]
 pub enum Report {
-    Status(Status),
+    Progress(Progress),
     View(View),
     /// A line for the UI's log (parameter changes, restarts, errors, where the recording is).
     Log(String),
@@ -298,7 +228,7 @@ struct Worker {
     recordings: Vec<PathBuf>,
     last_error: Option<String>,
     panic_at: Option<u64>,
-    /// Id of the run being solved (see `Status::run`).
+    /// Id of the run being solved (see `Progress::run`).
     run_id: u64,
 }
 
@@ -515,7 +445,7 @@ impl Worker {
         }
         let errors = snap.and_then(|s| self.errors(s));
         let sim = &self.run.sim;
-        let status = Status {
+        let status = Progress {
             run: self.run_id,
             case_name: self.run.case.name.clone(),
             case_file: self.run.case.source.clone(),
@@ -554,7 +484,7 @@ impl Worker {
             }),
             recording_error: self.recorder.as_ref().and_then(Recorder::error),
         };
-        self.send(Report::Status(status));
+        self.send(Report::Progress(status));
     }
 
     fn run(mut self, warning: Option<String>) -> WorkerSummary {

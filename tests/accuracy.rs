@@ -5,7 +5,8 @@
 use std::path::Path;
 
 use sphview::case::Case;
-use sphview::headless::{self, NoObserver, RunOptions, RunResult, Status};
+use sphview::headless::{self, RunOptions, RunResult};
+use sphview::status::{NoObserver, Outcome};
 
 fn run(file: &str, overrides: &[&str]) -> RunResult {
     let over: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
@@ -17,7 +18,7 @@ fn run(file: &str, overrides: &[&str]) -> RunResult {
 fn air_air_tube_matches_the_exact_solution() {
     let r = run("cases/air-air.toml", &[]);
     let s = &r.summary;
-    assert_eq!(s.status, Status::Finished);
+    assert_eq!(s.status, Outcome::Finished);
     assert_eq!(s.steps, 2000);
     let e = s.errors.as_ref().expect("exact reference");
     assert!(e.valid, "no wave may reach the tube ends by t = 0.2");
@@ -61,7 +62,7 @@ fn air_air_tube_conserves_mass_momentum_and_energy() {
 fn liquid_gas_tube_is_finite_and_accurate() {
     let r = run("cases/liquid-gas.toml", &[]);
     let s = &r.summary;
-    assert_eq!(s.status, Status::Finished, "{:?}", s.blow_up);
+    assert_eq!(s.status, Outcome::Finished, "{:?}", s.blow_up);
     let snap = &r.snapshot;
     for i in 0..snap.len() {
         assert!(
@@ -132,7 +133,7 @@ fn sedov_blast_matches_the_self_similar_solution() {
     };
     let r = headless::run(&case, &opts, &mut NoObserver).expect("runs");
     let s = &r.summary;
-    assert_eq!(s.status, Status::Finished, "{:?}", s.blow_up);
+    assert_eq!(s.status, Outcome::Finished, "{:?}", s.blow_up);
     let c = s.sedov_errors.as_ref().expect("Sedov comparison");
     assert!(c.valid, "the exact shock stays inside the domain");
     // The particles hold the energy the boxes' areas give: E = 1 exactly.
@@ -202,7 +203,7 @@ fn sedov_blast_with_conductivity_carries_the_core_energy_out() {
         ],
     );
     let s = &r.summary;
-    assert_eq!(s.status, Status::Finished, "{:?}", s.blow_up);
+    assert_eq!(s.status, Outcome::Finished, "{:?}", s.blow_up);
     let c = s.sedov_errors.as_ref().expect("Sedov comparison");
     let d = c.shock_spacings.expect("a shock found");
     assert!(d.abs() <= 2.0, "shock {d:+.2} spacings off");

@@ -7,8 +7,9 @@ use std::path::Path;
 
 use glam::DVec2;
 use sphview::case::Case;
-use sphview::headless::{self, NoObserver, RunOptions, Status};
+use sphview::headless::{self, RunOptions};
 use sphview::sph::setup::lattice;
+use sphview::status::{NoObserver, Outcome};
 
 #[test]
 fn chamber_stays_finite_and_symmetric() {
@@ -27,7 +28,7 @@ fn chamber_stays_finite_and_symmetric() {
     let r = headless::run(&case, &opts, &mut NoObserver).unwrap();
     assert_eq!(
         r.summary.status,
-        Status::Finished,
+        Outcome::Finished,
         "{:?}",
         r.summary.blow_up
     );

@@ -156,7 +156,7 @@ fn soak_restarts_edits_and_case_changes_while_recording() {
     let w = worker::spawn(cases[0].clone(), Some(opts)).unwrap();
     let mut log = Vec::new();
     wait_for(&w, &mut log, "the first status", |r| {
-        matches!(r, Report::Status(_))
+        matches!(r, Report::Progress(_))
     });
     let (mut edits, mut case_changes) = (0, 0);
     let mut rss = Vec::new();
@@ -205,7 +205,7 @@ fn soak_restarts_edits_and_case_changes_while_recording() {
             &w,
             &mut log,
             "the new run's status",
-            |r| matches!(r, Report::Status(s) if s.run == k as u64),
+            |r| matches!(r, Report::Progress(s) if s.run == k as u64),
         );
         current = next;
         if k % 10 == 0 && k >= warm_up {

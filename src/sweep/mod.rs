@@ -32,7 +32,8 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use anyhow::Context as _;
 
 use crate::case::Case;
-use crate::headless::{self, NoObserver, RunOptions, write_atomic};
+use crate::headless::{self, RunOptions, write_atomic};
+use crate::status::NoObserver;
 
 pub use emit::shell_quote;
 pub use plan::{CASE_POINT, Grid, PlanFile, Point, Vary, full_key, number_text, parse_varies};

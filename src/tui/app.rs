@@ -16,7 +16,8 @@ use super::explore::{
 };
 use crate::case::{Case, ReferenceKind};
 use crate::sph::params::{FIELDS, Field, FieldValue, Kind, SchemeParams};
-use crate::worker::{Control, Report, Status, View};
+use crate::status::{Progress, View};
+use crate::worker::{Control, Report};
 
 /// Lines the log keeps.
 pub const LOG_LINES: usize = 200;
@@ -35,7 +36,7 @@ pub const INPUT_MAX_CHARS: usize = 24;
 pub const TICK_MS: u64 = 50;
 /// How long a notice stays in the message line, in ticks (5 s).
 pub const NOTICE_TICKS: u64 = 100;
-/// After this many ticks without a `Status` while running, the status line says so (3 s).
+/// After this many ticks without a `Progress` while running, the status line says so (3 s).
 pub const STALE_TICKS: u64 = 60;
 
 /// Every key binding, as shown by the help overlay (keys, what they do).
@@ -169,7 +170,7 @@ pub enum Mode {
 }
 
 /// Everything that can happen to the UI.
-// `Report` is large (a `Status`): an action lives for one `update` call, so no box.
+// `Report` is large (a `Progress`): an action lives for one `update` call, so no box.
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum Action {
@@ -304,7 +305,7 @@ pub struct App {
     params: SchemeParams,
     selected: usize,
     mode: Mode,
-    status: Option<Status>,
+    status: Option<Progress>,
     view: Option<View>,
     log: VecDeque<String>,
     notice: Option<Notice>,
@@ -387,7 +388,7 @@ impl App {
         &self.mode
     }
     /// The latest status of the solver (of the current run).
-    pub fn status(&self) -> Option<&Status> {
+    pub fn status(&self) -> Option<&Progress> {
         self.status.as_ref()
     }
     /// The latest picture of the fields (of the current run).
@@ -417,7 +418,7 @@ impl App {
     pub fn ticks(&self) -> u64 {
         self.ticks
     }
-    /// Ticks since the last `Status` (or since the start / the last restart).
+    /// Ticks since the last `Progress` (or since the start / the last restart).
     pub fn ticks_since_status(&self) -> u64 {
         self.ticks.saturating_sub(self.last_status_tick)
     }
@@ -635,9 +636,9 @@ impl App {
     fn on_report(&mut self, report: Report) {
         match report {
             // Reports of an older run (sent before the worker saw the restart).
-            Report::Status(s) if s.run < self.run_id => self.history.update(&s),
+            Report::Progress(s) if s.run < self.run_id => self.history.update(&s),
             Report::View(_) if self.status.is_none() && self.run_id > 0 => {}
-            Report::Status(s) => {
+            Report::Progress(s) => {
                 self.history.update(&s);
                 // Follow the solver when its own state changes (a step ends in a pause, a
                 // restart resumes); otherwise keep what the user last asked for.
@@ -1646,7 +1647,7 @@ mod tests {
                 exact: None,
             })
         };
-        app.update(Action::Report(Report::Status(Status {
+        app.update(Action::Report(Report::Progress(Progress {
             step: 900,
             ..Default::default()
         })));
@@ -1657,14 +1658,14 @@ mod tests {
         };
         assert_eq!(id, 1);
         assert!(app.status().is_none());
-        app.update(Action::Report(Report::Status(Status {
+        app.update(Action::Report(Report::Progress(Progress {
             run: 0,
             step: 901,
             ..Default::default()
         })));
         app.update(Action::Report(view()));
         assert!(app.status().is_none() && app.view().is_none());
-        app.update(Action::Report(Report::Status(Status {
+        app.update(Action::Report(Report::Progress(Progress {
             run: 1,
             step: 3,
             ..Default::default()
@@ -1677,7 +1678,7 @@ mod tests {
     #[test]
     fn reports_update_status_view_and_log() {
         let mut app = air();
-        app.update(Action::Report(Report::Status(Status {
+        app.update(Action::Report(Report::Progress(Progress {
             paused: true,
             step: 7,
             ..Default::default()
@@ -1687,7 +1688,7 @@ mod tests {
         // The user resumes; a status sent before the solver saw it does not undo that.
         press(&mut app, KeyCode::Char(' '));
         assert!(!app.paused());
-        app.update(Action::Report(Report::Status(Status {
+        app.update(Action::Report(Report::Progress(Progress {
             paused: true,
             step: 8,
             ..Default::default()
@@ -1749,8 +1750,8 @@ mod tests {
     }
 
     /// A status of run `run` of `app`'s case.
-    fn run_status(app: &App, run: u64, t: f64, wall_s: f64, finished: bool) -> Status {
-        Status {
+    fn run_status(app: &App, run: u64, t: f64, wall_s: f64, finished: bool) -> Progress {
+        Progress {
             run,
             case_name: app.case().name.clone(),
             t,
@@ -1781,7 +1782,7 @@ mod tests {
     fn an_edit_after_a_quick_run_reruns_it_and_keeps_a_ghost() {
         let mut app = air();
         assert!(app.auto_rerun(), "on by default in 1D");
-        app.update(Action::Report(Report::Status(run_status(
+        app.update(Action::Report(Report::Progress(run_status(
             &app, 0, 0.2, 0.3, true,
         ))));
         app.update(Action::Report(Report::View(profile_view(1.0))));
@@ -1816,7 +1817,7 @@ mod tests {
     fn a_slow_run_takes_the_edit_live_and_2d_starts_without_auto_rerun() {
         let mut app = air();
         // 0.01 of 0.2 in 0.5 s: about 10 s to t_end.
-        app.update(Action::Report(Report::Status(run_status(
+        app.update(Action::Report(Report::Progress(run_status(
             &app, 0, 0.01, 0.5, false,
         ))));
         press(&mut app, KeyCode::Right);
@@ -1835,7 +1836,7 @@ mod tests {
     #[test]
     fn a_restart_before_t_end_marks_the_run_interrupted() {
         let mut app = air();
-        app.update(Action::Report(Report::Status(run_status(
+        app.update(Action::Report(Report::Progress(run_status(
             &app, 0, 0.05, 0.1, false,
         ))));
         press(&mut app, KeyCode::Char('r'));
@@ -1844,7 +1845,7 @@ mod tests {
         assert_eq!(h.runs[1].outcome, explore::RunOutcome::Running);
         // A late status of the old run still running does not revive it; one that says it
         // reached t_end before the solver took the restart is believed.
-        app.update(Action::Report(Report::Status(run_status(
+        app.update(Action::Report(Report::Progress(run_status(
             &app, 0, 0.06, 0.12, false,
         ))));
         assert_eq!(
@@ -1852,7 +1853,7 @@ mod tests {
             explore::RunOutcome::Interrupted
         );
         assert_eq!(app.history().runs[0].t, 0.05);
-        app.update(Action::Report(Report::Status(run_status(
+        app.update(Action::Report(Report::Progress(run_status(
             &app, 0, 0.2, 0.4, true,
         ))));
         assert_eq!(app.history().runs[0].outcome, explore::RunOutcome::Finished);
@@ -1883,7 +1884,7 @@ mod tests {
     #[test]
     fn the_sweep_runs_the_range_finds_the_least_and_adopts_it() {
         let mut app = air();
-        app.update(Action::Report(Report::Status(run_status(
+        app.update(Action::Report(Report::Progress(run_status(
             &app, 0, 0.2, 0.3, true,
         ))));
         press(&mut app, KeyCode::Char('w'));
@@ -1968,7 +1969,7 @@ mod tests {
             app.take_sweep_request().map(|r| r.field.key),
             Some("beta_rho")
         );
-        app.update(Action::Report(Report::Status(run_status(
+        app.update(Action::Report(Report::Progress(run_status(
             &app, 0, 0.2, 0.3, true,
         ))));
         app.mode = Mode::Normal;

@@ -11,10 +11,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::Sender;
 
 use crate::case::Case;
-use crate::headless::{self, NoObserver, RunOptions};
+use crate::headless::{self, RunOptions};
 use crate::sph::params::{FIELDS, Field, FieldValue, SchemeParams};
+use crate::status::NoObserver;
+use crate::status::{Progress, View};
 use crate::sweep::{self, Objective, Outcome, Point};
-use crate::worker::{Status, View};
 
 /// A run that reaches `t_end` within this many seconds is rerun at once after an edit (when
 /// auto-rerun is on).
@@ -223,7 +224,7 @@ impl History {
     /// A status of run `status.run` arrived. A run replaced before the UI heard it end stays
     /// interrupted unless the status says it reached its end after all (the solver finishes
     /// a run before it takes the restart).
-    pub fn update(&mut self, s: &Status) {
+    pub fn update(&mut self, s: &Progress) {
         let Some(r) = self.runs.iter_mut().rev().find(|r| r.id == s.run) else {
             return;
         };

@@ -19,7 +19,7 @@ use ratatui::widgets::{
 use super::app::{App, HELP, Mode, Row, STALE_TICKS, TICK_MS};
 use super::explore::RunOutcome;
 use crate::sph::params::{FieldValue, SchemeParams};
-use crate::worker::{Status, View};
+use crate::status::{Progress, View};
 
 /// Smallest terminal the full layout is drawn in; below it, a compact summary.
 pub const MIN_WIDTH: u16 = 60;
@@ -184,7 +184,7 @@ fn status_spans(app: &App) -> Vec<Span<'static>> {
     spans
 }
 
-fn run_state(app: &App, s: &Status) -> (String, Style) {
+fn run_state(app: &App, s: &Progress) -> (String, Style) {
     if s.error.is_some() {
         ("ERROR".into(), Style::new().fg(Color::Red))
     } else if s.finished {
@@ -1177,8 +1177,8 @@ mod tests {
         }
     }
 
-    fn status(case: &Case) -> Status {
-        Status {
+    fn status(case: &Case) -> Progress {
+        Progress {
             run: 0,
             case_name: case.name.clone(),
             case_file: case.source.clone(),
@@ -1240,7 +1240,7 @@ mod tests {
     fn app_1d() -> App {
         let case = load("air-air.toml");
         let mut app = App::new(case.clone());
-        app.update(Action::Report(Report::Status(status(&case))));
+        app.update(Action::Report(Report::Progress(status(&case))));
         app.update(Action::Report(Report::View(profiles())));
         app.update(Action::Report(Report::Log(
             "recording to runs/air-air-test.rrd".into(),
@@ -1284,7 +1284,7 @@ mod tests {
         let mut s = status(&case);
         s.l1 = None;
         s.exact_valid = false;
-        app.update(Action::Report(Report::Status(s)));
+        app.update(Action::Report(Report::Progress(s)));
         app.update(Action::Report(Report::View(plane(16, 16))));
         app
     }
@@ -1366,7 +1366,7 @@ mod tests {
         let mut app = app_1d();
         let mut s = status(&case);
         s.exact_valid = false;
-        app.update(Action::Report(Report::Status(s)));
+        app.update(Action::Report(Report::Progress(s)));
         let screen = text(&draw(&app, 200, 60));
         assert_has(&screen, "rho L1 1.50e-3 (exact invalid)");
         assert_has(&screen, "exact comparison no longer valid");
@@ -1378,10 +1378,10 @@ mod tests {
         let mut app = app_1d();
         let mut s = status(&case);
         s.paused = true;
-        app.update(Action::Report(Report::Status(s.clone())));
+        app.update(Action::Report(Report::Progress(s.clone())));
         assert_has(&text(&draw(&app, 100, 30)), "PAUSED");
         s.error = Some("blow-up at step 99".into());
-        app.update(Action::Report(Report::Status(s)));
+        app.update(Action::Report(Report::Progress(s)));
         let screen = text(&draw(&app, 100, 30));
         assert_has(&screen, "ERROR");
         assert_has(&screen, "solver stopped: blow-up at step 99");
@@ -1518,7 +1518,7 @@ mod tests {
         s.dt = f64::INFINITY;
         s.steps_per_s = f64::NAN;
         s.l1 = Some([f64::NAN; 4]);
-        nan.update(Action::Report(Report::Status(s)));
+        nan.update(Action::Report(Report::Progress(s)));
         nan.update(Action::Report(Report::View(View::Profiles {
             x: vec![f64::NAN, 0.5, 1.0],
             fields: [

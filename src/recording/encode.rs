@@ -381,6 +381,31 @@ impl Encoder {
         }
     }
 
+    /// Field `name` of `frame`, if it has one value per particle (`n`); else a warning, once.
+    fn checked_field<'f>(
+        &mut self,
+        rec: &RecordingStream,
+        frame: &'f ParticleFrame,
+        name: &str,
+        n: usize,
+    ) -> Option<&'f [f64]> {
+        let (step, t) = (frame.step, frame.t);
+        let Some(values) = field_of(&frame.fields, name) else {
+            let msg = format!("frame has no field {name:?}");
+            self.warn_once(rec, step, t, format!("missing-{name}"), msg);
+            return None;
+        };
+        if values.len() != n {
+            let msg = format!(
+                "field {name:?} has {} values for {n} particles: skipped",
+                values.len()
+            );
+            self.warn_once(rec, step, t, format!("len-{name}"), msg);
+            return None;
+        }
+        Some(values)
+    }
+
     pub fn log_metrics(&mut self, rec: &RecordingStream, m: &Metrics) {
         set_time(rec, m.step, m.t);
         let _ = rec.log("metrics/perf/dt", &Scalars::new([m.dt]));
@@ -492,29 +517,9 @@ impl Encoder {
         let x_range = finite_range(frame.x.iter().copied());
         let radius = Radius::new_ui_points(2.5);
         for (name, p) in self.fields.clone() {
-            let Some(values) = field_of(&frame.fields, &name) else {
-                self.warn_once(
-                    rec,
-                    frame.step,
-                    frame.t,
-                    format!("missing-{name}"),
-                    format!("frame has no field {name:?}"),
-                );
+            let Some(values) = self.checked_field(rec, frame, &name, n) else {
                 continue;
             };
-            if values.len() != n {
-                self.warn_once(
-                    rec,
-                    frame.step,
-                    frame.t,
-                    format!("len-{name}"),
-                    format!(
-                        "field {name:?} has {} values for {n} particles: skipped",
-                        values.len()
-                    ),
-                );
-                continue;
-            }
             let flat = interleave(&frame.x, values);
             let mut v_range =
                 fluid_range(values, boundary).or_else(|| finite_range(values.iter().copied()));
@@ -681,29 +686,9 @@ impl Encoder {
         let radius = Radius::new_scene_units((0.5 * (w * h / n.max(1) as f64).sqrt()) as f32);
 
         for (name, p) in self.fields.clone() {
-            let Some(values) = field_of(&frame.fields, &name) else {
-                self.warn_once(
-                    rec,
-                    frame.step,
-                    frame.t,
-                    format!("missing-{name}"),
-                    format!("frame has no field {name:?}"),
-                );
+            let Some(values) = self.checked_field(rec, frame, &name, n) else {
                 continue;
             };
-            if values.len() != n {
-                self.warn_once(
-                    rec,
-                    frame.step,
-                    frame.t,
-                    format!("len-{name}"),
-                    format!(
-                        "field {name:?} has {} values for {n} particles: skipped",
-                        values.len()
-                    ),
-                );
-                continue;
-            }
             let (lo, hi) = fluid_range(values, boundary)
                 .or_else(|| finite_range(values.iter().copied()))
                 .unwrap_or((0.0, 1.0));

@@ -264,7 +264,10 @@ fn tui_shows_a_failed_recording_and_runs_on() {
     let name = rrd.display().to_string();
     screen.wait_for("File too large (os error 27)", Duration::from_secs(5));
     // The log line comes after the status line that says so: wait for it too.
-    screen.wait_for(&format!("error: cannot write {name}"), Duration::from_secs(10));
+    screen.wait_for(
+        &format!("error: cannot write {name}"),
+        Duration::from_secs(10),
+    );
     let text = screen.text();
     assert!(
         text.contains("recording failed (the solver runs on)")

@@ -142,8 +142,6 @@ pub struct Simulation<V: Vector> {
     /// `role::*` of each particle in this evaluation.
     pub(super) role: Vec<u8>,
     pub(super) near: Vec<bool>,
-    /// Skip the quiet fluid particles (`activity`; `scheme.skip_quiet`).
-    pub(super) skip_quiet: bool,
     /// Fluid particles, and those active in the last evaluation.
     pub(super) fluid: usize,
     pub(super) active: usize,
@@ -264,7 +262,6 @@ impl<V: Vector> Simulation<V> {
             nacc: Vec::with_capacity(np),
             role: vec![role::NEAR; np],
             near: Vec::with_capacity(np),
-            skip_quiet: case.scheme.skip_quiet,
             fluid,
             active: 0,
             mobile: Vec::with_capacity(np),
@@ -328,12 +325,12 @@ impl<V: Vector> Simulation<V> {
         self.pack().map_err(refused)?;
         self.sweep(false, SweepMode::Sums);
         self.n.copy_from_slice(&self.n_sum);
-        if self.skip_quiet {
+        if self.params.skip_quiet {
             // Every particle's sums once at the summed `n` (so the quiet ones, which keep
             // theirs, hold those of their state), then the rates that skip the quiet ones.
-            self.skip_quiet = false;
+            self.params.skip_quiet = false;
             let all = self.evaluate(None);
-            self.skip_quiet = true;
+            self.params.skip_quiet = true;
             all.map_err(refused)?;
         }
         self.evaluate(None).map_err(refused)?;
@@ -365,7 +362,6 @@ impl<V: Vector> Simulation<V> {
     /// New dissipation parameters, used from the next step on.
     pub fn set_params(&mut self, p: SchemeParams) {
         self.params = p;
-        self.skip_quiet = p.skip_quiet;
     }
 
     pub fn time(&self) -> f64 {
@@ -415,10 +411,10 @@ impl<V: Vector> Simulation<V> {
     /// replace the rates the next step starts from; the state is unchanged. For the tests of
     /// the active set.
     pub fn rates_of_every_particle(&mut self) -> Result<Vec<(f64, f64, f64)>, BlowUp> {
-        let skip = self.skip_quiet;
-        self.skip_quiet = false;
+        let skip = self.params.skip_quiet;
+        self.params.skip_quiet = false;
         let done = self.evaluate(None);
-        self.skip_quiet = skip;
+        self.params.skip_quiet = skip;
         done?;
         let mut out = vec![(0.0, 0.0, 0.0); self.x.len()];
         for (i, &k) in self.id.iter().enumerate() {
@@ -429,7 +425,6 @@ impl<V: Vector> Simulation<V> {
 
     /// Skips the quiet particles (`activity`), or not, from the next evaluation on.
     pub fn set_skip_quiet(&mut self, on: bool) {
-        self.skip_quiet = on;
         self.params.skip_quiet = on;
     }
 
@@ -485,7 +480,7 @@ impl<V: Vector> Simulation<V> {
     /// with `skip_quiet` off), and their count into `active`. Returns whether all are.
     fn mark_mobile(&mut self) -> bool {
         let np = self.x.len();
-        if !self.skip_quiet {
+        if !self.params.skip_quiet {
             self.active = self.fluid;
             return true;
         }

@@ -161,10 +161,17 @@ fn tui_args(sets: &[&str], rrd: &std::path::Path) -> Vec<std::ffi::OsString> {
     args
 }
 
+/// A fresh folder of this test process for one test's files (`tag` tells the tests apart).
+fn scratch(tag: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("sphview-e2e-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
 #[test]
 fn tui_steers_the_solver_and_leaves_a_complete_recording() {
-    let dir = std::env::temp_dir().join(format!("sphview-e2e-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch("steer");
     let rrd = dir.join("e2e.rrd");
     let (master, slave) = openpty();
     let args = tui_args(&[], &rrd);
@@ -250,8 +257,7 @@ fn tui_steers_the_solver_and_leaves_a_complete_recording() {
 /// exits 4.
 #[test]
 fn tui_shows_a_failed_recording_and_runs_on() {
-    let dir = std::env::temp_dir().join(format!("sphview-e2e-fault-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch("fault");
     let rrd = dir.join("full.rrd");
     let (master, slave) = openpty();
     let args = tui_args(
@@ -335,9 +341,7 @@ fn between(text: &str, after: &str, until: &str) -> Option<String> {
 /// adopts it.
 #[test]
 fn a_quick_run_reruns_keeps_its_ghost_and_a_sweep_adopts_its_minimum() {
-    let dir = std::env::temp_dir().join(format!("sphview-e2e-explore-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch("explore");
     let args: Vec<std::ffi::OsString> = [
         "--case",
         "cases/air-air.toml",

@@ -130,6 +130,8 @@ pub struct PairKernel {
     cond_on: bool,
     flux_field: MassFluxField,
     flux_across: bool,
+    /// The flux acts between particles of equal mass too.
+    flux_equal_masses: bool,
     /// The shock switch scales `alpha_rho` and `alpha_v` by the pair's mean factor.
     switch: bool,
     /// The conductivity's `alpha_e` part has the pressure signal, on every pair.
@@ -246,6 +248,7 @@ impl PairKernel {
             cond_on: p.conductivity_on(),
             flux_field: p.mass_flux_field,
             flux_across: p.mass_flux_between_phases,
+            flux_equal_masses: p.mass_flux_equal_masses,
             switch: p.switch_on(),
             cond_pressure: p.conductivity_on()
                 && p.conductivity_signal == ConductivitySignal::Pressure,
@@ -456,7 +459,11 @@ impl PairKernel {
             (c(pr.alpha_rho), c(pr.alpha_v))
         };
         let mut flux = None;
-        let on = within(self.flux_across);
+        let mut on = within(self.flux_across);
+        if !self.flux_equal_masses {
+            let dm = i.get(M) - j.get(M);
+            on = L::both(on, c(0.0).lt(dm * dm));
+        }
         if self.flux_on && L::any(on) {
             let vs = signal::vsig(alpha_rho, c(pr.beta_rho), cbar, w);
             let nbar = signal::mean(i.get(N), j.get(N));
@@ -871,14 +878,20 @@ mod tests {
     use super::*;
     use crate::sph::lane::check::{Rng, vector_lanes};
 
-    fn record(r: &mut Rng, phase: u8) -> Packed<DVec2> {
+    /// A random particle; with `equal_mass`, of its phase's one mass (the others' masses
+    /// differ), so that pairs of equal masses occur.
+    fn record(r: &mut Rng, phase: u8, equal_mass: bool) -> Packed<DVec2> {
         // A liquid (phase 1) a thousand times denser than the gas (phase 0).
         let rho = if phase == 1 {
             r.range(900.0, 1100.0)
         } else {
             r.range(0.5, 2.0)
         };
-        let m = rho * 1e-4;
+        let m = match (equal_mass, phase) {
+            (true, 1) => 0.1,
+            (true, _) => 1e-4,
+            (false, _) => rho * 1e-4,
+        };
         let n = rho / m;
         let p = r.range(-1e3, 1e6);
         let omega = r.range(0.8, 1.2);
@@ -978,6 +991,13 @@ mod tests {
                 },
             ),
             (
+                "flux across mass jumps only",
+                SchemeParams {
+                    mass_flux_equal_masses: false,
+                    ..base
+                },
+            ),
+            (
                 "conduction within a phase",
                 SchemeParams {
                     conduction_between_phases: false,
@@ -1070,7 +1090,8 @@ mod tests {
                 let packed: Vec<Packed<DVec2>> = (0..=partners)
                     .map(|_| {
                         let ph = (r.unit() < 0.5) as u8;
-                        record(&mut r, ph)
+                        let equal = r.unit() < 0.5;
+                        record(&mut r, ph, equal)
                     })
                     .collect();
                 let js: Vec<u32> = (1..=partners as u32).collect();
@@ -1156,5 +1177,40 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// With `mass_flux_equal_masses` off, particles of one mass exchange no flux, and particles
+    /// of two masses the same as with it on, to the bit.
+    #[test]
+    fn the_flux_between_equal_masses_is_an_option() {
+        let mut r = Rng(7);
+        let on = PairKernel::new(&SchemeParams::default());
+        let off = PairKernel::new(&SchemeParams {
+            mass_flux_equal_masses: false,
+            ..SchemeParams::default()
+        });
+        let (mut equal_on, mut equal_off, mut unequal) = (0.0_f64, 0.0_f64, 0);
+        for _ in 0..500 {
+            let a = record(&mut r, 0, true);
+            let equal = r.unit() < 0.5;
+            let b = record(&mut r, 0, equal);
+            // Approaching, so that the dissipation acts.
+            let b = Packed { v: a.v - (b.x - a.x) * 10.0, ..b };
+            let w = (r.scale(1e-3, 3e3), r.scale(1e-3, 3e3));
+            let flux = |k: &PairKernel| {
+                let sh = k.terms(&a, &b, w, || true);
+                sh.dissipation.and_then(|d| d.flux).unwrap_or(0.0)
+            };
+            let (f_on, f_off) = (flux(&on), flux(&off));
+            if a.m == b.m {
+                equal_on = equal_on.max(f_on.abs());
+                equal_off = equal_off.max(f_off.abs());
+            } else {
+                assert_eq!(f_on.to_bits(), f_off.to_bits());
+                unequal += usize::from(f_on != 0.0);
+            }
+        }
+        assert!(equal_on > 0.0 && unequal > 100, "{equal_on} {unequal}");
+        assert_eq!(equal_off, 0.0);
     }
 }

@@ -145,6 +145,9 @@ pub struct SchemeParams {
     /// region's exactly at `t = 0` (fixed for a run).
     pub start_pressure_exact: bool,
     pub mass_flux_between_phases: bool,
+    /// Let the mass flux act between particles of equal mass (off: only across a jump of the
+    /// particle mass, which with equal volumes is a contact).
+    pub mass_flux_equal_masses: bool,
     pub conduction_between_phases: bool,
     pub impedance_mean: bool,
     pub viscous_heat_by_mass: bool,
@@ -176,6 +179,7 @@ impl Default for SchemeParams {
             grad_h: true,
             start_pressure_exact: false,
             mass_flux_between_phases: true,
+            mass_flux_equal_masses: true,
             conduction_between_phases: true,
             impedance_mean: false,
             viscous_heat_by_mass: false,
@@ -356,6 +360,11 @@ pub const FIELDS: &[Field] = &[
         mass_flux_between_phases,
         "flux-within-phases",
         "Let the mass flux act between particles of different phases (the scheme as written). Off, mass stays in its phase, which keeps stiff liquids from cavitating at a contact."
+    ),
+    switch!(
+        mass_flux_equal_masses,
+        "flux-at-mass-jumps",
+        "Let the mass flux act between particles of equal mass (the scheme as written). Off, it acts only across a jump of the particle mass (with equal volumes, a contact): between equal masses it changes n without moving a particle, so n drifts from the particles' spacing at a shock (3.6 % in Toro's test 3) and the error does not shrink with resolution."
     ),
     switch!(
         conduction_between_phases,

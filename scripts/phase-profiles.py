@@ -1,9 +1,12 @@
 #!/usr/bin/env python3
-"""Profiles of the water-air and liquid-gas tubes at 400 per unit: the study's scheme against
-the robust preset against the exact solution, rho, u and p over x, as SVG in assets/
-(a plain SVG writer: no plotting library needed). Usage: scripts/phase-profiles.py"""
+"""Profiles of tubes at 400 per unit against the exact solution, rho, u and p over x, as SVG in
+assets/ (a plain SVG writer: no plotting library needed): the water-air and liquid-gas tubes
+(the study's scheme against the robust preset), Toro's test 3 and the tube (1, 5) | (0.2, 0.05)
+(the study, the robust preset with the mass flux between equal masses as it was, and the robust
+preset). Usage: scripts/phase-profiles.py [--only PATH-SUBSTRING]"""
 import csv
 import subprocess
+import sys
 import tempfile
 
 BIN = "./target/release/sphview"
@@ -14,6 +17,19 @@ PLOTS = [
       ("robust", ["scheme.preset=robust"], "#1f77b4")]),
     ("assets/profiles-liquid-gas.svg", "cases/liquid-gas.toml", (0.2, 0.8),
      [("study", [], "#d62728"), ("robust", ["scheme.preset=robust"], "#1f77b4")]),
+]
+# The shock cases: what the flux between equal masses does to the shell behind the shock.
+SHOCK_RUNS = [("study", ["scheme.preset=study"], "#d62728"),
+              ("robust, flux between equal masses (the preset before)",
+               ["scheme.preset=robust", "scheme.mass_flux_equal_masses=true"], "#ff9f1c"),
+              ("robust", ["scheme.preset=robust"], "#1f77b4")]
+OTHER_TUBE = ["phase.0.gamma=1.4", "region.0.rho=1.0", "region.0.p=5.0", "region.1.rho=0.2",
+              "region.1.p=0.05", "time.t_end=0.1", "time.dt=5e-5"]
+PLOTS += [
+    ("assets/shocks-strong-blast-400.svg", "cases/hard/strong-blast.toml", (0.6, 0.82), SHOCK_RUNS),
+    ("assets/shocks-other-tube-400.svg", "cases/air-air.toml", (0.45, 0.95),
+     [(label, over[:1] + OTHER_TUBE + over[1:], colour) for label, over, colour in SHOCK_RUNS],
+     "the tube (1, 5) | (0.2, 0.05), gamma 1.4, at 400 per unit, t = 0.1"),
 ]
 FIELDS = [("rho", "density"), ("u", "velocity"), ("p", "pressure")]
 W, H, PAD_L, PAD_R, PAD_T, PANEL_H, GAP = 900, 820, 90, 20, 60, 210, 40
@@ -33,12 +49,12 @@ def esc(s):
     return s.replace("&", "&amp;").replace("<", "&lt;")
 
 
-def plot(path, case, xr, runs):
+def plot(path, case, xr, runs, title=None):
     data = [(label, profile(case, over), colour) for label, over, colour in runs]
     exact = data[-1][1]
     svg = [f'<svg width="{W}" height="{H}" viewBox="0 0 {W} {H}" xmlns="http://www.w3.org/2000/svg" font-family="sans-serif">',
            f'<rect width="{W}" height="{H}" fill="#fff"/>',
-           f'<text x="{W / 2}" y="24" text-anchor="middle" font-size="17">{esc(case)} at 400 per unit, t = t_end</text>']
+           f'<text x="{W / 2}" y="24" text-anchor="middle" font-size="17">{esc(title or case + " at 400 per unit, t = t_end")}</text>']
     x0, x1 = xr
     pw = W - PAD_L - PAD_R
     for k, (f, name) in enumerate(FIELDS):
@@ -50,6 +66,8 @@ def plot(path, case, xr, runs):
         lo, hi = min(vals), max(vals)
         if f != "rho":
             lo, hi = lo - 0.5 * (hi - lo), hi + 0.5 * (hi - lo)
+        elif hi / max(lo, 1e-300) <= 50:
+            lo, hi = lo - 0.1 * (hi - lo), hi + 0.1 * (hi - lo)
         if f == "rho" and hi / max(lo, 1e-300) > 50:
             # Pressures and 1000:1 densities over decades: a log axis.
             import math
@@ -87,5 +105,7 @@ def plot(path, case, xr, runs):
     print("wrote", path)
 
 
-for path, case, xr, runs in PLOTS:
-    plot(path, case, xr, runs)
+ONLY = sys.argv[sys.argv.index("--only") + 1] if "--only" in sys.argv else ""
+for path, case, xr, runs, *title in PLOTS:
+    if ONLY in path:
+        plot(path, case, xr, runs, *title)

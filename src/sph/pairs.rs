@@ -1195,7 +1195,10 @@ mod tests {
             let equal = r.unit() < 0.5;
             let b = record(&mut r, 0, equal);
             // Approaching, so that the dissipation acts.
-            let b = Packed { v: a.v - (b.x - a.x) * 10.0, ..b };
+            let b = Packed {
+                v: a.v - (b.x - a.x) * 10.0,
+                ..b
+            };
             let w = (r.scale(1e-3, 3e3), r.scale(1e-3, 3e3));
             let flux = |k: &PairKernel| {
                 let sh = k.terms(&a, &b, w, || true);

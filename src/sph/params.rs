@@ -104,6 +104,9 @@ impl Preset {
                 alpha_e: 0.0,
                 beta_e: 0.0,
                 mass_flux_between_phases: false,
+                // The flux across a mass jump only: between equal masses it moves n off the
+                // particles' spacing at shocks (Toro 3, Sedov, docs/shocks.md).
+                mass_flux_equal_masses: false,
                 conduction_between_phases: false,
                 impedance_mean: true,
                 viscous_heat_by_mass: true,

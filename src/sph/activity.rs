@@ -113,13 +113,13 @@ impl<V: Vector> State<'_, V> {
     }
 }
 
-/// `active[i]`: whether particle `i` is within one reach of a disturbed cell (see the module
-/// notes); `cells`, `tmp` and `disturbed` (one flag a cell) are scratch. The particles must be in the grid's
+/// `active[c]`: whether the particles of cell `c` are within two supports of a disturbed cell
+/// (see the module notes); `cells` and `tmp` are scratch. The particles must be in the grid's
 /// cell order.
 pub(super) fn mark<V: Vector>(
     grid: &mut CellGrid,
     state: &State<'_, V>,
-    (cells, tmp, disturbed): (&mut Vec<CellState>, &mut Vec<CellState>, &mut Vec<bool>),
+    (cells, tmp): (&mut Vec<CellState>, &mut Vec<CellState>),
     active: &mut Vec<bool>,
 ) {
     grid.fold_cells(
@@ -128,12 +128,12 @@ pub(super) fn mark<V: Vector>(
         1,
         (cells, tmp),
     );
-    disturbed.clear();
-    disturbed.extend(cells.iter().map(|c| !c.uniform()));
+    active.clear();
+    active.extend(cells.iter().map(|c| !c.uniform()));
     // Two supports: the particles next to a disturbed one, then those next to them, whose
     // rates take the first ones' `Omega` (which the disturbed ones' sums change).
-    grid.spread_marks(disturbed);
-    grid.near_cells_marked(disturbed, active);
+    grid.spread_marks(active);
+    grid.spread_marks(active);
 }
 
 #[cfg(test)]

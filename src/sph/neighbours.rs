@@ -308,20 +308,31 @@ impl CellGrid {
     /// (`near_cells`), a superset of the pairs inside `R max(h_i, h_j)`. The particles must
     /// be in cell order (`is_sorted`).
     pub fn near_marked(&mut self, marked: impl Fn(usize) -> bool + Sync, out: &mut Vec<bool>) {
-        let ncell = self.dims[0] * self.dims[1];
         let mut cell = std::mem::take(&mut self.cell_mark);
-        cell.clear();
-        // The particles are in cell order: cell `c` holds `cell_start[c]..cell_start[c + 1]`.
+        self.cells_any(marked, &mut cell);
+        self.near_cells_marked(&cell, out);
+        self.cell_mark = cell;
+    }
+
+    /// `out[c]`: whether a particle `j` of cell `c` has `marked(j)`. The particles must be in
+    /// cell order (`is_sorted`).
+    pub fn cells_any(&self, marked: impl Fn(usize) -> bool + Sync, out: &mut Vec<bool>) {
+        let ncell = self.dims[0] * self.dims[1];
         debug_assert!(self.is_sorted());
         let start = &self.cell_start;
         let any = |c: usize| (start[c] as usize..start[c + 1] as usize).any(&marked);
+        out.clear();
         if ncell >= PAR_CELLS {
-            cell.par_extend((0..ncell).into_par_iter().map(any));
+            out.par_extend((0..ncell).into_par_iter().map(any));
         } else {
-            cell.extend((0..ncell).map(any));
+            out.extend((0..ncell).map(any));
         }
-        self.near_cells_marked(&cell, out);
-        self.cell_mark = cell;
+    }
+
+    /// Whether cell `c` holds a particle.
+    #[inline(always)]
+    pub fn occupied(&self, c: usize) -> bool {
+        self.cell_start[c + 1] > self.cell_start[c]
     }
 
     /// `near_cells` of the marks, in the scratch of `cell_mark2` (to be put back).

@@ -141,14 +141,15 @@ pub struct Simulation<V: Vector> {
     pub(super) nacc: Vec<[f64; 2]>,
     /// `role::*` of each particle in this evaluation.
     pub(super) role: Vec<u8>,
-    pub(super) near: Vec<bool>,
     /// Fluid particles, and those active in the last evaluation.
     pub(super) fluid: usize,
     pub(super) active: usize,
-    /// Per particle: a fluid particle active in this evaluation (the roles' mobile set).
-    pub(super) mobile: Vec<bool>,
+    /// Per cell of the grid, in this evaluation: its particles are active (`activity`), it
+    /// holds a mobile particle (an active fluid one), one is near it, one of those or a
+    /// mobile one is near it (`assign_roles`).
+    pub(super) cell_roles: [Vec<bool>; 4],
     /// Scratch of `activity::mark`.
-    pub(super) cells: (Vec<CellState>, Vec<CellState>, Vec<bool>),
+    pub(super) cells: (Vec<CellState>, Vec<CellState>),
     pub(super) bounds: Vec<usize>,
     pub(super) omega: Vec<f64>,
     pub(super) n_sum: Vec<f64>,
@@ -265,10 +266,9 @@ impl<V: Vector> Simulation<V> {
             cut: Vec::with_capacity(np),
             nacc: Vec::with_capacity(np),
             role: vec![role::NEAR; np],
-            near: Vec::with_capacity(np),
             fluid,
             active: 0,
-            mobile: Vec::with_capacity(np),
+            cell_roles: Default::default(),
             cells: Default::default(),
             bounds: Vec::new(),
             omega: vec![1.0; np],
@@ -496,40 +496,14 @@ impl<V: Vector> Simulation<V> {
         debug_assert!(self.grid.is_sorted());
     }
 
-    /// The fluid particles active in this evaluation into `mobile` (`activity`; all of them
-    /// with `skip_quiet` off), and their count into `active`. Returns whether all are.
-    fn mark_mobile(&mut self) -> bool {
-        let np = self.x.len();
-        if !self.params.skip_quiet {
-            self.active = self.fluid;
-            return true;
-        }
-        let state = activity::State {
-            v: &self.v,
-            n: &self.n,
-            e: &self.e,
-            m: &self.m,
-            phase: &self.phase,
-            phases: &self.setup.phases,
-        };
-        let (c, t, d) = &mut self.cells;
-        activity::mark(&mut self.grid, &state, (c, t, d), &mut self.mobile);
-        let mut active = 0;
-        for (a, &b) in self.mobile.iter_mut().zip(&self.boundary) {
-            *a &= !b;
-            active += usize::from(*a);
-        }
-        debug_assert_eq!(self.mobile.len(), np);
-        self.active = active;
-        active == self.fluid
-    }
-
     /// Each particle's `role` in this evaluation, from the cells around it: the active fluid
-    /// particles are `FLUID`, the others (boundary and quiet fluid particles) by their
-    /// distance from them.
+    /// particles (`activity`; all of them with `skip_quiet` off) are `FLUID`, the others
+    /// (boundary and quiet fluid particles) by their distance from them; their count into
+    /// `active`. Decided cell by cell (the flags of `cell_roles`), then one pass over the
+    /// particles.
     pub(super) fn assign_roles(&mut self) {
         let (np, par) = (self.boundary.len(), self.par());
-        let all_mobile = self.mark_mobile();
+        let skip = self.params.skip_quiet;
         let boundary = &self.boundary;
         self.role.resize(np, role::FLUID);
         let walls = if par {
@@ -537,40 +511,76 @@ impl<V: Vector> Simulation<V> {
         } else {
             boundary.iter().any(|&b| b)
         };
-        if !walls && all_mobile {
+        if !walls && !skip {
+            self.active = self.fluid;
             self.role.fill(role::FLUID);
             return;
         }
-        let mobile = &self.mobile;
-        let is_mobile = |j: usize| {
-            if all_mobile { !boundary[j] } else { mobile[j] }
-        };
-        self.grid.near_marked(is_mobile, &mut self.near);
-        let near = &self.near;
-        let first = |s: usize, roles: &mut [u8]| {
-            for (k, (r, &near)) in roles.iter_mut().zip(&near[s..]).enumerate() {
-                *r = if is_mobile(s + k) {
+        let [act, mobile, near, halo] = &mut self.cell_roles;
+        if skip {
+            let state = activity::State {
+                v: &self.v,
+                n: &self.n,
+                e: &self.e,
+                m: &self.m,
+                phase: &self.phase,
+                phases: &self.setup.phases,
+            };
+            let (c, t) = &mut self.cells;
+            activity::mark(&mut self.grid, &state, (c, t), act);
+        }
+        // The cells with a mobile particle: a fluid one, in an active cell.
+        self.grid.cells_any(|j| !boundary[j], mobile);
+        if skip {
+            for (m, &a) in mobile.iter_mut().zip(act.iter()) {
+                *m &= a;
+            }
+        }
+        // `NEAR` where a mobile particle is near; `HALO` where one of those (or a mobile one)
+        // is.
+        near.clone_from(mobile);
+        self.grid.spread_marks(near);
+        let grid = &self.grid;
+        halo.clear();
+        halo.extend(
+            mobile
+                .iter()
+                .zip(near.iter())
+                .enumerate()
+                .map(|(c, (&m, &n))| m || (n && grid.occupied(c))),
+        );
+        self.grid.spread_marks(halo);
+        let (grid, act) = (&self.grid, &*act);
+        let (mobile, near, halo) = (&*mobile, &*near, &*halo);
+        let task = |s: usize, roles: &mut [u8]| {
+            let mut active = 0;
+            for (k, r) in roles.iter_mut().enumerate() {
+                let i = s + k;
+                let c = grid.cell_of(i);
+                let is_mobile = !boundary[i] && mobile[c] && (!skip || act[c]);
+                active += usize::from(is_mobile);
+                *r = if is_mobile {
                     role::FLUID
-                } else if near {
+                } else if near[c] {
                     role::NEAR
+                } else if halo[c] {
+                    role::HALO
                 } else {
                     role::IDLE
                 };
             }
+            active
         };
-        bands::chunks(&mut self.role[..], 0, np, PARALLEL_CHUNK, par, &first);
-        let roles = &self.role;
-        self.grid
-            .near_marked(|j| roles[j] <= role::NEAR, &mut self.near);
-        let near = &self.near;
-        let halo = |s: usize, roles: &mut [u8]| {
-            for (r, &near) in roles.iter_mut().zip(&near[s..]) {
-                if *r == role::IDLE && near {
-                    *r = role::HALO;
-                }
-            }
-        };
-        bands::chunks(&mut self.role[..], 0, np, PARALLEL_CHUNK, par, &halo);
+        let active = bands::reduce(
+            &mut self.role[..],
+            0,
+            np,
+            PARALLEL_CHUNK,
+            par,
+            &task,
+            &|a, b| a + b,
+        );
+        self.active = if skip { active } else { self.fluid };
     }
 
     pub(super) fn blow_up(&self, i: usize, what: String) -> BlowUp {

@@ -583,6 +583,12 @@ fn pair_terms<V: Vector>(
     i: usize,
     list: List,
 ) {
+    if list.j.is_empty() {
+        // No term to add (a held particle's, or one without later partners): adding the
+        // kernel's zero sum would leave `acc[i]` as it is (its fields start at `+0.0`, and
+        // a sum that starts there never turns `-0.0`).
+        return;
+    }
     let window = Window {
         data: &mut *acc,
         base,

@@ -11,8 +11,9 @@
 //! its terms stay antisymmetric. Every particle starts at 1: the start-up (a diaphragm, a
 //! blast's core) keeps the full dissipation and the factor decays over a few `tau`.
 
+use super::bands;
 use super::dim::Vector;
-use super::simulation::Simulation;
+use super::simulation::{PARALLEL_CHUNK, Simulation};
 
 /// The factor after a step `dt` from `a`, given the particle's velocity divergence, its
 /// smoothing length and sound speed: the implicit Euler step of
@@ -28,17 +29,24 @@ pub fn advance(a: f64, div_v: f64, h: f64, c: f64, (a_min, sigma, dt): (f64, f64
 
 impl<V: Vector> Simulation<V> {
     /// Every particle's switch factor advanced over the step `dt` just taken, from the rates
-    /// of its end (nothing when the switch is off). One pass in particle order: the same at
-    /// any thread count.
+    /// of its end (nothing when the switch is off). Each particle on its own (in chunks, in
+    /// parallel for large sets): the same at any thread count. A quiet particle's factor
+    /// decays too (its `div v` is zero): the wave that wakes it later meets the factor it
+    /// would have in a full computation.
     pub(super) fn advance_switch(&mut self, dt: f64) {
         if !self.params.switch_on() {
             return;
         }
         let p = (self.params.switch_min, self.params.switch_decay, dt);
-        for (i, a) in self.alpha.iter_mut().enumerate() {
-            let c = self.packed[i].c;
-            *a = advance(*a, self.div_v[i], self.h[i], c, p);
-        }
+        let (packed, div_v, h) = (&self.packed, &self.div_v, &self.h);
+        let task = |s: usize, alpha: &mut [f64]| {
+            for (k, a) in alpha.iter_mut().enumerate() {
+                let i = s + k;
+                *a = advance(*a, div_v[i], h[i], packed[i].c, p);
+            }
+        };
+        let (np, par) = (self.alpha.len(), self.par());
+        bands::chunks(&mut self.alpha[..], 0, np, PARALLEL_CHUNK, par, &task);
     }
 
     /// Each particle's shock-switch factor, in the order of the lattice (`id`).

@@ -99,16 +99,20 @@ impl<V: Vector> State<'_, V> {
     #[inline(always)]
     fn of(&self, i: usize) -> CellState {
         let (n, e, m) = (self.n[i], self.e[i], self.m[i]);
-        let eos = self.phases[self.phase[i] as usize].1;
-        let rho = m * n;
-        let c2 = eos.c2(rho, eos.pressure(rho, e));
         let v2 = self.v[i].norm2();
+        // Not a number counts as moving; exactly at rest, it does not, whatever `c` is (the
+        // test below gives that too: `c2.max(0.0)` is not negative), without the sound speed.
+        let moving = v2 != 0.0 && {
+            let eos = self.phases[self.phase[i] as usize].1;
+            let rho = m * n;
+            let c2 = eos.c2(rho, eos.pressure(rho, e));
+            !(v2 <= REST * REST * c2.max(0.0))
+        };
         CellState {
             lo: [n, e, m],
             hi: [n, e, m],
             phase: (self.phase[i], self.phase[i]),
-            // Not a number counts as moving.
-            moving: !(v2 <= REST * REST * c2.max(0.0)),
+            moving,
         }
     }
 }
@@ -122,14 +126,13 @@ pub(super) fn mark<V: Vector>(
     (cells, tmp): (&mut Vec<CellState>, &mut Vec<CellState>),
     active: &mut Vec<bool>,
 ) {
-    grid.fold_cells(
+    grid.test_blocks(
         |j| state.of(j),
         (CellState::NONE, CellState::merge),
-        1,
+        |c| !c.uniform(),
         (cells, tmp),
+        active,
     );
-    active.clear();
-    active.extend(cells.iter().map(|c| !c.uniform()));
     // Two supports: the particles next to a disturbed one, then those next to them, whose
     // rates take the first ones' `Omega` (which the disturbed ones' sums change).
     grid.spread_marks(active);

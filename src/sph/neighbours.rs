@@ -370,29 +370,68 @@ impl CellGrid {
         self.cell_mark2 = near;
     }
 
-    /// `out[c]`: `of(j)` folded with `merge` over the particles `j` of the cells within `r`
-    /// cells of cell `c` (from `none`; `merge` must not depend on the order, as min and max
-    /// do not). The particles must be in cell order (`is_sorted`).
-    pub fn fold_cells<T: Copy + Send + Sync>(
+    /// `out[c]`: `test` of `of(j)` folded with `merge` over the particles `j` of cell `c` and
+    /// its adjacent cells (from `none`; `merge` must not depend on the order, as min and max
+    /// do not). Each cell's own fold, then, separably, the fold of three along each row into
+    /// `tmp` and of three of those across the rows, tested as it is taken. The particles must
+    /// be in cell order (`is_sorted`).
+    pub fn test_blocks<T: Copy + Send + Sync>(
         &self,
         of: impl Fn(usize) -> T + Sync,
         (none, merge): (T, impl Fn(T, T) -> T + Copy + Sync),
-        r: usize,
-        (out, tmp): (&mut Vec<T>, &mut Vec<T>),
+        test: impl Fn(T) -> bool + Sync,
+        (own, tmp): (&mut Vec<T>, &mut Vec<T>),
+        out: &mut Vec<bool>,
     ) {
         debug_assert!(self.is_sorted());
-        let ncell = self.dims[0] * self.dims[1];
+        let [d0, d1] = self.dims;
+        let ncell = d0 * d1;
+        let par = ncell >= PAR_CELLS;
         let start = &self.cell_start;
         let cell = |c: usize| {
             (start[c] as usize..start[c + 1] as usize).fold(none, |m, j| merge(m, of(j)))
         };
-        out.clear();
-        if ncell >= PAR_CELLS {
-            out.par_extend((0..ncell).into_par_iter().map(cell));
+        own.clear();
+        if par {
+            own.par_extend((0..ncell).into_par_iter().map(cell));
         } else {
-            out.extend((0..ncell).map(cell));
+            own.extend((0..ncell).map(cell));
         }
-        dilate(self.dims, out, tmp, r, none, merge);
+        // Along each row: a cell and its neighbours on either side.
+        tmp.clear();
+        tmp.resize(ncell, none);
+        let src = &*own;
+        let along = |y: usize, row: &mut [T]| {
+            let s = &src[y * d0..(y + 1) * d0];
+            for (x, o) in row.iter_mut().enumerate() {
+                let mut m = s[x];
+                if x > 0 {
+                    m = merge(m, s[x - 1]);
+                }
+                if x + 1 < d0 {
+                    m = merge(m, s[x + 1]);
+                }
+                *o = m;
+            }
+        };
+        each_row(tmp, d0, par, along);
+        // Across the rows, tested.
+        out.clear();
+        out.resize(ncell, false);
+        let rows = &*tmp;
+        let across = |y: usize, row: &mut [bool]| {
+            for (x, o) in row.iter_mut().enumerate() {
+                let mut m = rows[y * d0 + x];
+                if y > 0 {
+                    m = merge(m, rows[(y - 1) * d0 + x]);
+                }
+                if y + 1 < d1 {
+                    m = merge(m, rows[(y + 1) * d0 + x]);
+                }
+                *o = test(m);
+            }
+        };
+        each_row(out, d0, par, across);
     }
 
     /// The cell of particle `i`.
@@ -527,6 +566,17 @@ fn near_cells(
     }
 }
 
+/// `f(y, row)` for each row `y` of `d0` cells of `v`, in parallel when `par`.
+fn each_row<T: Send>(v: &mut [T], d0: usize, par: bool, f: impl Fn(usize, &mut [T]) + Sync) {
+    if par {
+        v.par_chunks_mut(d0)
+            .enumerate()
+            .for_each(|(y, row)| f(y, row));
+    } else {
+        v.chunks_mut(d0).enumerate().for_each(|(y, row)| f(y, row));
+    }
+}
+
 /// `v[c] = op` over the cells within `r` of `c` (a box, separably: along rows, then across
 /// them; each output row on its own, in parallel for large grids).
 fn dilate<T: Copy + Send + Sync>(
@@ -562,15 +612,7 @@ fn dilate<T: Copy + Send + Sync>(
                 }
             }
         };
-        if v.len() >= PAR_CELLS {
-            tmp.par_chunks_mut(d0)
-                .enumerate()
-                .for_each(|(y, out)| row(y, out));
-        } else {
-            tmp.chunks_mut(d0)
-                .enumerate()
-                .for_each(|(y, out)| row(y, out));
-        }
+        each_row(tmp, d0, v.len() >= PAR_CELLS, row);
         v.copy_from_slice(tmp);
     }
 }

@@ -517,16 +517,18 @@ impl<V: Vector> Chunk<'_, V> {
         }
     }
 
-    /// Particle `i`'s sums are complete: its `n_sum`, `Omega` and pressure term.
+    /// Particle `i`'s sums are complete: its `n_sum`, `Omega` and pressure term (not for a
+    /// `HALO` or `IDLE` one, which has no listed pair and takes no rates from its own).
     #[inline(always)]
     fn complete(&mut self, i: usize) {
         let li = i - self.base;
         let w = &mut self.w;
-        if self.ctx.walk.roles[i] <= role::NEAR {
-            w.n_sum[li] = w.nacc[li][0];
-            if self.ctx.want_omega {
-                w.omega[li] = grad_h::omega(w.packed[li].n, V::DIM, w.nacc[li][1]);
-            }
+        if self.ctx.walk.roles[i] > role::NEAR {
+            return;
+        }
+        w.n_sum[li] = w.nacc[li][0];
+        if self.ctx.want_omega {
+            w.omega[li] = grad_h::omega(w.packed[li].n, V::DIM, w.nacc[li][1]);
         }
         let p = &mut w.packed[li];
         p.p_term = pressure::p_term(p.p, w.omega[li], p.n);

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Do two sphview binaries give the same results? Runs five cases headless with each and
-# compares profiles.csv byte for byte and summary.json with its timings removed (wall time,
+# compares profiles.csv byte for byte and summary.json with its timings removed (wall and CPU time,
 # rates, threads, the grid reference's cost). Exit 0 when all five agree.
 # Usage: scripts/same-results.sh BINARY_A BINARY_B [OUT_DIR]
 set -euo pipefail
@@ -17,7 +17,7 @@ strip() {
   python3 - "$1" <<'PY'
 import json, sys
 s = json.load(open(sys.argv[1]))
-for k in ("wall_s", "particle_steps_per_s", "pair_interactions_per_s", "threads", "grid_reference"):
+for k in ("wall_s", "cpu_s", "particle_steps_per_s", "pair_interactions_per_s", "threads", "grid_reference"):
     s.pop(k, None)
 print(json.dumps(s, indent=1, sort_keys=True))
 PY

@@ -69,6 +69,30 @@ impl Skip {
     }
 }
 
+/// Which scheme each ladder rung runs: the case file's own `[scheme]` (the shipped cases: the
+/// study's, with their per-case coefficients), the robust preset, or both side by side.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum Schemes {
+    /// The case file's `[scheme]` section as written.
+    #[default]
+    File,
+    /// `scheme.preset=robust` (the file's own scheme keys dropped).
+    Robust,
+    /// Each rung with the file's scheme, then with the robust preset.
+    Both,
+}
+
+impl Schemes {
+    /// The overrides of each setting: none for the file's scheme.
+    fn settings(self) -> &'static [Option<&'static str>] {
+        match self {
+            Schemes::File => &[None],
+            Schemes::Robust => &[Some("scheme.preset=robust")],
+            Schemes::Both => &[None, Some("scheme.preset=robust")],
+        }
+    }
+}
+
 /// Flags of `sphview bench`.
 #[derive(Debug, Clone, PartialEq, Eq, clap::Args)]
 pub struct BenchArgs {
@@ -99,6 +123,10 @@ pub struct BenchArgs {
     /// twice, a series each in the plot).
     #[arg(long, value_enum, default_value_t = Skip::Both)]
     pub skip_quiet: Skip,
+    /// The speed-against-error ladders with the case files' own scheme, the robust preset, or
+    /// both (each rung once per scheme, a series each in the plot).
+    #[arg(long, value_enum, default_value_t = Schemes::File)]
+    pub preset: Schemes,
 }
 
 impl Default for BenchArgs {
@@ -113,6 +141,7 @@ impl Default for BenchArgs {
             size_scaling: false,
             cases: PathBuf::from("cases"),
             skip_quiet: Skip::Both,
+            preset: Schemes::File,
         }
     }
 }
@@ -176,6 +205,8 @@ pub struct SpeedRun {
     pub particle_steps_per_s: f64,
     pub pair_interactions_per_s: f64,
     pub threads: usize,
+    /// `scheme.preset`: the preset the run's scheme started from.
+    pub preset: &'static str,
     /// `scheme.skip_quiet`, and the mean fraction of the fluid that was active.
     pub skip_quiet: bool,
     pub active_mean: f64,
@@ -276,6 +307,7 @@ fn speed_table() -> Table {
             ("particle_steps_per_s", 0),
             ("pair_interactions_per_s", 0),
             ("threads", 0),
+            ("preset", 0),
             ("skip_quiet", 0),
             ("active_mean", 0),
             ("l1_kind", 8),
@@ -302,6 +334,7 @@ fn speed_row(r: &SpeedRun) -> Vec<Cell> {
         Cell::Sci(r.particle_steps_per_s, 3),
         Cell::Sci(r.pair_interactions_per_s, 3),
         Cell::Int(r.threads as u64),
+        Cell::text(r.preset),
         Cell::text(if r.skip_quiet { "on" } else { "off" }),
         Cell::Fix(r.active_mean, 3),
         r.l1_kind.map(Cell::text).unwrap_or(Cell::Missing),
@@ -526,18 +559,22 @@ fn plan(args: &BenchArgs) -> anyhow::Result<Plan> {
         }
         for (file, rs, extra) in files {
             let base = load(&args.cases, file, &extra)?;
-            for &skip in args.skip_quiet.settings() {
-                let mut cases = Vec::new();
-                for &r in rs {
-                    let mut o = extra.clone();
-                    o.push(resolution(r));
-                    o.push(format!("scheme.skip_quiet={skip}"));
-                    if let Some(dt) = ladder_dt(&base, r) {
-                        o.push(format!("time.dt={dt:e}"));
+            for &preset in args.preset.settings() {
+                for &skip in args.skip_quiet.settings() {
+                    let mut cases = Vec::new();
+                    for &r in rs {
+                        // The preset first: it starts the scheme section over.
+                        let mut o: Vec<String> = preset.map(String::from).into_iter().collect();
+                        o.extend(extra.iter().cloned());
+                        o.push(resolution(r));
+                        o.push(format!("scheme.skip_quiet={skip}"));
+                        if let Some(dt) = ladder_dt(&base, r) {
+                            o.push(format!("time.dt={dt:e}"));
+                        }
+                        cases.push((r, load(&args.cases, file, &o)?));
                     }
-                    cases.push((r, load(&args.cases, file, &o)?));
+                    ladders.push(cases);
                 }
-                ladders.push(cases);
             }
         }
     }
@@ -646,6 +683,7 @@ fn speed_run(case: &Case) -> anyhow::Result<SpeedRun> {
         particle_steps_per_s: s.particle_steps_per_s,
         pair_interactions_per_s: s.pair_interactions_per_s,
         threads: s.threads,
+        preset: case.scheme.preset.label(),
         skip_quiet: case.scheme.skip_quiet,
         active_mean: s.active_fraction_mean,
         l1_kind: match (&s.errors, grid) {
@@ -866,8 +904,9 @@ fn speed_vs_error(
         match first.l1_kind {
             Some(kind) => series.push(plot::Series {
                 label: format!(
-                    "{}, skip_quiet {} ({})",
+                    "{}, {}, skip_quiet {} ({})",
                     first.case,
+                    first.preset,
                     if first.skip_quiet { "on" } else { "off" },
                     if kind == "scaled" {
                         "L1 / max rho"
@@ -888,6 +927,7 @@ fn speed_vs_error(
         "wall_s: the time steps only; cpu_s: user + system time of all threads over the whole headless run (setup, steps, final comparison), 10 ms resolution.".to_string(),
         "dt: the fixed time step; above the case file's own resolution it shrinks with the spacing (dt_file * r_file / r), so the Courant number stays that of the file; empty for CFL cases.".to_string(),
         "threads: the rayon pool's size; a small lattice may step on fewer (compare cpu_s with wall_s).".to_string(),
+        "preset: the preset the run's scheme started from (`study` with the case file's own coefficients unless --preset robust).".to_string(),
         "skip_quiet: whether the quiet particles were skipped (`scheme.skip_quiet`); active_mean: the mean fraction of the fluid active per step (1 with it off).".to_string(),
         "l1_kind: `scaled` means each L1 is divided by the maximum of that exact field (the case's `validate.scaled`); `absolute` is in the field's units.".to_string(),
     ];

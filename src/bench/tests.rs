@@ -27,6 +27,7 @@ fn speed_run_example(case: &str, r: i64, l1: [Option<f64>; 3]) -> SpeedRun {
         particle_steps_per_s: 1.5e7,
         pair_interactions_per_s: 2.5e8,
         threads: 2,
+        preset: "study",
         skip_quiet: true,
         active_mean: 0.5,
         l1_kind: l1[0].map(|_| "absolute"),
@@ -207,6 +208,28 @@ fn table_flags_select_what_runs() {
     .unwrap();
     assert!(threads.ladders.is_empty() && threads.sizes.is_empty());
     assert_eq!(threads.threads.as_ref().map(|t| t.1), Some(THREADS_STEPS));
+
+    // Each rung of the air-air ladder with the file's scheme, then the robust preset; the
+    // preset replaces the file's coefficients (its alpha_e 0.5) and keeps the rung's dt.
+    let both = plan(&BenchArgs {
+        speed_vs_error: true,
+        ladder: Ladder::AirAir,
+        skip_quiet: Skip::On,
+        preset: Schemes::Both,
+        ..BenchArgs::default()
+    })
+    .unwrap();
+    assert_eq!(both.ladders.len(), 2);
+    let (file, robust) = (&both.ladders[0], &both.ladders[1]);
+    assert_eq!(file[0].1.scheme.preset, crate::sph::params::Preset::Study);
+    assert_eq!(file[0].1.scheme.alpha_e, 0.5);
+    assert_eq!(
+        robust[0].1.scheme,
+        crate::sph::params::Preset::Robust.params()
+    );
+    for ((r_f, f), (r_r, r)) in file.iter().zip(robust) {
+        assert_eq!((r_f, f.time.dt), (r_r, r.time.dt));
+    }
 
     let quick_chamber = plan(&BenchArgs {
         speed_vs_error: true,

@@ -8,12 +8,38 @@ use rerun::components::Radius;
 use rerun::external::arrow::array::{ArrayRef, FixedSizeListArray, Float32Array, UInt32Array};
 use rerun::external::arrow::datatypes::{DataType, FieldRef};
 use rerun::{
-    AsComponents, Clear, DynamicArchetype, LineStrips2D, Loggable as _, Points2D, RecordingStream,
-    Scalars, SerializedComponentBatch, SeriesLines, TextLog, Transform3D,
+    ArchetypeName, Clear, ComponentDescriptor, ComponentIdentifier, LineStrips2D, Loggable as _,
+    Points2D, RecordingStream, Scalars, SerializedComponentBatch, SeriesLines, TextLog,
+    Transform3D,
 };
 
-use super::tiles::{Logged, Tiling, gather, gather_pairs, same_bits};
+use super::tiles::{Logged, Tiling, ToBits, gather, gather_pairs, same_bits};
 use super::{ExactProfile, Level, Metrics, ParticleFrame, RunInfo};
+
+/// The 2D particles: one entity a tile (`{PARTICLES}/tile_i_j`), holding the positions and
+/// radius (`Points2D`) and each plotted field's colours and values (archetype
+/// [`field_archetype`]), shared by every field's view of the plane.
+pub(super) const PARTICLES: &str = "particles/xy";
+/// The field name of a plotted field's colours on the tiles.
+const FIELD_COLORS: &str = "colors";
+/// The field name of a plotted field's raw values on the tiles.
+const FIELD_VALUE: &str = "value";
+
+/// The archetype under which the colours and values of field `p` (sanitised) are logged on the
+/// tiles, e.g. `sphview.field.rho`.
+fn field_archetype(p: &str) -> ArchetypeName {
+    ArchetypeName::try_new(format!("sphview.field.{p}")).expect("never empty")
+}
+
+/// The component of field `p`'s colours on the tiles, e.g. `sphview.field.rho:colors`.
+pub(super) fn field_colors(p: &str) -> ComponentIdentifier {
+    ComponentIdentifier::from_archetype_field(field_archetype(p), FIELD_COLORS)
+}
+
+/// The component of field `p`'s values on the tiles, e.g. `sphview.field.rho:value`.
+pub(super) fn field_values(p: &str) -> ComponentIdentifier {
+    ComponentIdentifier::from_archetype_field(field_archetype(p), FIELD_VALUE)
+}
 
 /// Height / width of a value plot, in scene units.
 const PLOT_ASPECT: f64 = 0.6;
@@ -288,8 +314,14 @@ pub(super) struct Encoder {
     warned: HashSet<String>,
     /// 2D: the tiles of the plane, made at the first frame logged (`tiles`).
     tiling: Option<Tiling>,
-    /// 2D: what was last logged of each tile, per plotted field (its path part).
-    logged: HashMap<String, Vec<Logged>>,
+    /// 2D: what was last logged of each tile.
+    logged: Vec<Logged>,
+    /// 2D: the names of the tiles of a tiling made since [`Encoder::take_new_tiles`] was last
+    /// called (the blueprint maps each field's colours onto them).
+    new_tiles: Option<Vec<String>>,
+    /// 2D: for each plotted field, in order, the descriptors of its colours and of its values
+    /// on the shared tiles.
+    plane_components: Vec<(ComponentDescriptor, ComponentDescriptor)>,
     /// Log every tile at every frame (what a recording took before it logged changes only).
     every_tile: bool,
 }
@@ -322,7 +354,28 @@ impl Encoder {
             .iter()
             .filter(|f| seen.insert(sanitize(f)))
             .map(|f| (f.clone(), sanitize(f)))
-            .collect();
+            .collect::<Vec<_>>();
+        let plane_components =
+            fields
+                .iter()
+                .map(|(_, p)| {
+                    let archetype = field_archetype(p);
+                    let descriptor = |field: &str| ComponentDescriptor {
+                        archetype: Some(archetype),
+                        component: ComponentIdentifier::from_archetype_field(archetype, field),
+                        component_type: None,
+                    };
+                    (
+                        ComponentDescriptor {
+                            component_type: Some(
+                                <rerun::components::Color as rerun::Component>::name(),
+                            ),
+                            ..descriptor(FIELD_COLORS)
+                        },
+                        descriptor(FIELD_VALUE),
+                    )
+                })
+                .collect();
         Self {
             dim: info.dim,
             fields,
@@ -330,7 +383,9 @@ impl Encoder {
             styled: HashSet::new(),
             warned: HashSet::new(),
             tiling: None,
-            logged: HashMap::new(),
+            logged: Vec::new(),
+            new_tiles: None,
+            plane_components,
             every_tile: false,
         }
     }
@@ -341,16 +396,21 @@ impl Encoder {
         self.every_tile = true;
     }
 
+    /// The names of the tiles (entities under [`PARTICLES`]) of a tiling made since the last
+    /// call, if one was: the layout must map each field's colours onto each of them.
+    pub fn take_new_tiles(&mut self) -> Option<Vec<String>> {
+        self.new_tiles.take()
+    }
+
     /// Static content of a run and its opening message (at step 0).
     pub fn log_run_header(&self, rec: &RecordingStream, info: &RunInfo, run: u32) {
         if self.dim >= 2 {
+            // Rerun's 2D views point +y down: flip the plane so +y is up.
+            let flip = Transform3D::from_scale([1.0f32, -1.0, 1.0]);
             for (_, p) in &self.fields {
-                // Rerun's 2D views point +y down: flip the plane so +y is up.
-                let _ = rec.log_static(
-                    format!("plane/{p}/xy"),
-                    &Transform3D::from_scale([1.0f32, -1.0, 1.0]),
-                );
+                let _ = rec.log_static(format!("plane/{p}/xy"), &flip);
             }
+            let _ = rec.log_static(PARTICLES, &flip);
         }
         for (path, name) in [
             ("metrics/perf/dt", "dt"),
@@ -692,8 +752,9 @@ impl Encoder {
         );
     }
 
-    /// The plane of each field, by tiles (`tiles`): a tile is logged only with what changed
-    /// since it was last logged. The colour bar comes every frame.
+    /// The plane, by tiles (`tiles`) shared by every field: a tile is logged only with what
+    /// changed since it was last logged (its positions and radius, and each field's colours and
+    /// values), in one row. The colour bar of each field comes every frame.
     fn log_plane(
         &mut self,
         rec: &RecordingStream,
@@ -712,45 +773,75 @@ impl Encoder {
             old => {
                 // Another particle count: the old tiles go, so none is shown twice.
                 if old.is_some() {
-                    for (_, p) in &self.fields {
-                        let _ = rec.log(format!("plane/{p}/xy/particles"), &Clear::recursive());
-                    }
+                    let _ = rec.log(PARTICLES, &Clear::recursive());
                 }
+                let t = Tiling::new(&frame.x, y);
+                self.new_tiles = Some(t.tiles.iter().map(|(name, _)| name.clone()).collect());
                 self.logged.clear();
-                Tiling::new(&frame.x, y)
+                t
             }
         };
-        if self.every_tile {
-            self.logged.clear();
+        if self.every_tile || self.logged.len() != tiling.tiles.len() {
+            self.logged = std::iter::repeat_with(Logged::default)
+                .take(tiling.tiles.len())
+                .collect();
         }
-        let positions: Vec<Vec<f32>> = tiling
-            .tiles
-            .iter()
-            .map(|(_, m)| gather_pairs(&flat, m))
-            .collect();
-        for (name, p) in self.fields.clone() {
-            let Some(values) = self.checked_field(rec, frame, &name, n) else {
-                continue;
-            };
-            let ((lo, hi), colors) = plane_colors(values, boundary);
-            let values_f32: Vec<f32> = values.iter().map(|v| *v as f32).collect();
-            let logged = self.logged.entry(p.clone()).or_insert_with(|| {
-                std::iter::repeat_with(Logged::default)
-                    .take(tiling.tiles.len())
-                    .collect()
-            });
-            for (((tile, members), pos), last) in
-                tiling.tiles.iter().zip(&positions).zip(logged.iter_mut())
+        // Each field's colour range, colours and values (`None`: not in this frame).
+        let mut planes = Vec::with_capacity(self.fields.len());
+        for (name, _) in self.fields.clone() {
+            planes.push(self.checked_field(rec, frame, &name, n).map(|values| {
+                let (range, colors) = plane_colors(values, boundary);
+                let values: Vec<f32> = values.iter().map(|v| *v as f32).collect();
+                (range, colors, values)
+            }));
+        }
+        for ((tile, members), last) in tiling.tiles.iter().zip(self.logged.iter_mut()) {
+            let mut batches = Vec::new();
+            push_changed(
+                &mut batches,
+                &mut last.positions,
+                gather_pairs(&flat, members),
+                vec2_array,
+                &Points2D::descriptor_positions(),
+            );
+            if last.radius.map(f32::to_bits) != Some(radius.to_bits())
+                && let Some(radii) = Points2D::update_fields()
+                    .with_radii([Radius::new_scene_units(radius)])
+                    .radii
             {
-                let now = Logged {
-                    positions: pos.clone(),
-                    colors: gather(&colors, members),
-                    values: gather(&values_f32, members),
-                    radius: Some(radius),
-                };
-                log_tile(rec, &format!("plane/{p}/xy/particles/{tile}"), last, now);
+                batches.push(radii);
+                last.radius = Some(radius);
             }
-            self.log_colorbar(rec, &p, &name, xr, yr, (lo, hi));
+            last.colors.resize_with(planes.len(), Vec::new);
+            last.values.resize_with(planes.len(), Vec::new);
+            for (k, plane) in planes.iter().enumerate() {
+                let Some((_, colors, values)) = plane else {
+                    continue;
+                };
+                let (colors_descr, values_descr) = &self.plane_components[k];
+                push_changed(
+                    &mut batches,
+                    &mut last.colors[k],
+                    gather(colors, members),
+                    |c| Arc::new(UInt32Array::from(c)),
+                    colors_descr,
+                );
+                push_changed(
+                    &mut batches,
+                    &mut last.values[k],
+                    gather(values, members),
+                    |v| Arc::new(Float32Array::from(v)),
+                    values_descr,
+                );
+            }
+            if !batches.is_empty() {
+                let _ = rec.log_serialized_batches(format!("{PARTICLES}/{tile}"), false, batches);
+            }
+        }
+        for ((name, p), plane) in self.fields.iter().zip(&planes) {
+            if let Some((range, _, _)) = plane {
+                self.log_colorbar(rec, p, name, xr, yr, *range);
+            }
         }
         self.tiling = Some(tiling);
     }
@@ -797,6 +888,24 @@ impl Encoder {
     }
 }
 
+/// If `now` differs (bitwise) from `last`: pushes it onto `batches` as `descr` (its Arrow array
+/// made by `array`) and keeps it as `last`.
+fn push_changed<T: Copy + ToBits>(
+    batches: &mut Vec<SerializedComponentBatch>,
+    last: &mut Vec<T>,
+    now: Vec<T>,
+    array: impl FnOnce(Vec<T>) -> ArrayRef,
+    descr: &ComponentDescriptor,
+) {
+    if !same_bits(last, &now) {
+        batches.push(SerializedComponentBatch::new(
+            array(now.clone()),
+            descr.clone(),
+        ));
+        *last = now;
+    }
+}
+
 /// The colour range of a 2D field (its fluid particles' finite values) and every particle's
 /// colour on it.
 pub(super) fn plane_colors(values: &[f64], boundary: &[bool]) -> ((f64, f64), Vec<u32>) {
@@ -804,47 +913,6 @@ pub(super) fn plane_colors(values: &[f64], boundary: &[bool]) -> ((f64, f64), Ve
         .or_else(|| finite_range(values.iter().copied()))
         .unwrap_or((0.0, 1.0));
     ((lo, hi), colormap_all(values, boundary, lo, hi))
-}
-
-/// Logs the components of `now` that differ (bitwise) from `last`, which becomes `now`;
-/// nothing if none does.
-fn log_tile(rec: &RecordingStream, path: &str, last: &mut Logged, now: Logged) {
-    let mut pts = Points2D::update_fields();
-    let mut changed = false;
-    if !same_bits(&last.positions, &now.positions) {
-        pts.positions = Some(SerializedComponentBatch::new(
-            vec2_array(now.positions.clone()),
-            Points2D::descriptor_positions(),
-        ));
-        changed = true;
-    }
-    if !same_bits(&last.colors, &now.colors) {
-        pts.colors = Some(SerializedComponentBatch::new(
-            Arc::new(UInt32Array::from(now.colors.clone())),
-            Points2D::descriptor_colors(),
-        ));
-        changed = true;
-    }
-    if let Some(r) = now.radius
-        && last.radius.map(f32::to_bits) != Some(r.to_bits())
-    {
-        pts = pts.with_radii([Radius::new_scene_units(r)]);
-        changed = true;
-    }
-    let raw = (!same_bits(&last.values, &now.values)).then(|| {
-        DynamicArchetype::new("sphview.FieldValue")
-            .with_component_from_data("value", Arc::new(Float32Array::from(now.values.clone())))
-    });
-    match &raw {
-        Some(raw) => {
-            let _ = rec.log(path, &[&pts as &dyn AsComponents, raw]);
-        }
-        None if changed => {
-            let _ = rec.log(path, &pts);
-        }
-        None => {}
-    }
-    *last = now;
 }
 
 fn string_array(s: &str) -> ArrayRef {

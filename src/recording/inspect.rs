@@ -40,16 +40,20 @@ impl Contents {
     }
 }
 
-/// Every string of a chunk's components.
+/// Every string of a chunk's components (and of the fields of struct components).
 pub(crate) fn strings_of(chunk: &Chunk, out: &mut Vec<String>) {
-    for array in chunk.components().list_arrays() {
-        if let Some(strings) = array
-            .values()
-            .as_any()
-            .downcast_ref::<rerun::external::arrow::array::StringArray>()
-        {
-            out.extend(strings.iter().flatten().map(str::to_owned));
+    use rerun::external::arrow::array::{Array, StringArray, StructArray};
+    fn strings(array: &dyn Array, out: &mut Vec<String>) {
+        if let Some(s) = array.as_any().downcast_ref::<StringArray>() {
+            out.extend(s.iter().flatten().map(str::to_owned));
+        } else if let Some(s) = array.as_any().downcast_ref::<StructArray>() {
+            for column in s.columns() {
+                strings(column.as_ref(), out);
+            }
         }
+    }
+    for array in chunk.components().list_arrays() {
+        strings(array.values().as_ref(), out);
     }
 }
 
@@ -94,27 +98,29 @@ pub fn inspect(path: &Path) -> Result<Contents, String> {
     Ok(out)
 }
 
-/// The points of one entity as a viewer shows them at some time (empty: never logged).
+/// The points of one entity as a field's view shows them at some time (empty: never logged).
 #[derive(Debug, Default, Clone, PartialEq)]
 pub struct LatestPoints {
     /// `Points2D` positions.
     pub positions: Vec<[f32; 2]>,
-    /// `Points2D` colours, `0xRRGGBBAA`.
+    /// The field's colours, `0xRRGGBBAA` (what its view maps onto the points).
     pub colors: Vec<u32>,
     /// `Points2D` radii (one for all, as logged).
     pub radii: Vec<f32>,
-    /// The raw field value of each point (`value`).
+    /// The raw field value of each point.
     pub values: Vec<f32>,
 }
 
-/// Latest-at on the `step` timeline, as Rerun's viewer resolves it: for every entity at or
-/// under `prefix` (e.g. `/plane/rho/xy/particles`) that logged points, each of its positions,
-/// colours, radii and values from the last row at or before `step` that holds it (a static
-/// row counts as before every step; rows at one step in the order they were logged). Clears
-/// are not applied.
+/// Latest-at on the `step` timeline, as Rerun's viewer resolves it for the view of field
+/// `field` (its name as in the entity paths, e.g. `rho`): for every entity at or under
+/// `prefix` (e.g. `/particles/xy`, the 2D tiles) that logged points, each of its positions and
+/// radii and of `field`'s colours and values from the last row at or before `step` that holds
+/// it (a static row counts as before every step; rows at one step in the order they were
+/// logged). Clears are not applied.
 pub fn latest_points(
     path: &Path,
     prefix: &str,
+    field: &str,
     step: i64,
 ) -> Result<BTreeMap<String, LatestPoints>, String> {
     use rerun::external::arrow::array::ArrayRef;
@@ -125,9 +131,9 @@ pub fn latest_points(
 
     let comps: [ComponentIdentifier; 4] = [
         Points2D::descriptor_positions().component,
-        Points2D::descriptor_colors().component,
+        super::encode::field_colors(field),
         Points2D::descriptor_radii().component,
-        "sphview.FieldValue:value".into(),
+        super::encode::field_values(field),
     ];
     let file = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
     // Per entity and component: the (step, row id) of the row chosen so far, and its array.

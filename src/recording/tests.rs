@@ -549,11 +549,14 @@ fn save_2d_recording_decodes() {
     let d = decode(&path);
     assert!(d.has_footer);
     assert!(d.blueprints >= 1 && d.activation);
+    // Every tile at the first frame, with everything, then those the growing disc reaches.
+    let logged = tiles_logged(&d);
+    assert_eq!(logged[&0].len(), 16);
+    let everything = tile_components(&["rho", "p"], true, true);
+    assert!(logged[&0].values().all(|c| *c == everything), "{logged:?}");
+    assert!((1..FRAMES as i64).all(|k| (1..16).contains(&logged[&k].len())));
+    assert_eq!(d.entities["/particles/xy"].static_rows, 1, "y-flip");
     for f in ["rho", "p"] {
-        // Every tile at the first frame, then those the growing disc reaches.
-        let logged = tiles_logged(&d, f);
-        assert_eq!(logged[&0].len(), 16, "{f}");
-        assert!((1..FRAMES as i64).all(|k| (1..16).contains(&logged[&k].len())));
         assert_eq!(d.steps(&format!("/plane/{f}/xy/colorbar")), FRAMES as usize);
         assert_eq!(
             d.entities[&format!("/plane/{f}/xy")].static_rows,
@@ -561,11 +564,19 @@ fn save_2d_recording_decodes() {
             "y-flip"
         );
         assert_eq!(d.steps(&format!("/axis/{f}/plot/sph")), FRAMES as usize);
+        for k in 0..FRAMES {
+            let (shown, _) = plane_as_shown(&path, f, k as i64);
+            assert_eq!(shown, plane_of(&frame_2d(k, 100), f), "{f} at step {k}");
+        }
+        // Each field's view maps its colours onto every tile.
+        let mapped = d
+            .blueprint_strings
+            .iter()
+            .filter(|s| **s == format!("sphview.field.{f}:colors"))
+            .count();
+        assert_eq!(mapped, 16, "{f}: one colour mapping a tile");
     }
-    for k in 0..FRAMES {
-        let (shown, _) = plane_as_shown(&path, "rho", k as i64);
-        assert_eq!(shown, plane_of(&frame_2d(k, 100), "rho"), "rho at step {k}");
-    }
+    assert_no_points_under_plane(&d);
     assert!(!d.entities.contains_key("/metrics/l1/rho"));
     for origin in [
         "/plane/rho",
@@ -1070,27 +1081,76 @@ fn cost_breakdown_90k() {
 
 // ---------------------------------------------------------------- the plane by tiles
 
-/// Per field, the tile entities (`.../particles/tile_i_j`) logged at each step.
-fn tiles_logged(d: &Decoded, field: &str) -> BTreeMap<i64, BTreeSet<String>> {
-    let prefix = format!("/plane/{field}/xy/particles/");
-    let mut out: BTreeMap<i64, BTreeSet<String>> = BTreeMap::new();
-    for (path, e) in &d.entities {
-        if let Some(tile) = path.strip_prefix(&prefix) {
-            for s in &e.steps {
-                out.entry(*s).or_default().insert(tile.to_owned());
+/// The components logged on each tile entity (`/particles/xy/tile_i_j`) at each step.
+fn tiles_logged(d: &Decoded) -> BTreeMap<i64, BTreeMap<String, BTreeSet<String>>> {
+    let prefix = format!("/{}/", super::encode::PARTICLES);
+    let mut out: BTreeMap<i64, BTreeMap<String, BTreeSet<String>>> = BTreeMap::new();
+    for chunk in &d.chunks {
+        let entity = chunk.entity_path().to_string();
+        let Some(tile) = entity.strip_prefix(&prefix) else {
+            continue;
+        };
+        let Some(col) = chunk.timelines().get(&"step".into()) else {
+            continue;
+        };
+        for (row, step) in col.times_raw().iter().enumerate() {
+            for descr in chunk.component_descriptors() {
+                if let Some(Ok(_)) = chunk.component_batch_raw(descr.component, row) {
+                    out.entry(*step)
+                        .or_default()
+                        .entry(tile.to_owned())
+                        .or_default()
+                        .insert(descr.component.to_string());
+                }
             }
         }
     }
     out
 }
 
-/// Every particle of `/plane/{field}` as latest-at shows it at `step`: `(x, y, value, colour)`
-/// as bits, sorted; and the radii of all the tiles.
+/// The components of a tile: each of `fields`' colours and values, and the positions and the
+/// radius if asked.
+fn tile_components(fields: &[&str], positions: bool, radius: bool) -> BTreeSet<String> {
+    let mut out = BTreeSet::new();
+    for f in fields {
+        out.insert(super::encode::field_colors(f).to_string());
+        out.insert(super::encode::field_values(f).to_string());
+    }
+    if positions {
+        out.insert(Points2D::descriptor_positions().component.to_string());
+    }
+    if radius {
+        out.insert(Points2D::descriptor_radii().component.to_string());
+    }
+    out
+}
+
+/// Nothing under `/plane` holds the particles: each field's view there has only its flip and
+/// its colour bar, and takes the particles from the tiles every field shares.
+fn assert_no_points_under_plane(d: &Decoded) {
+    for entity in d.entities.keys() {
+        if let Some(rest) = entity.strip_prefix("/plane/") {
+            assert!(
+                rest.ends_with("/xy")
+                    || rest.ends_with("/xy/colorbar")
+                    || rest.ends_with("/xy/colorbar_labels"),
+                "{entity}"
+            );
+        }
+    }
+}
+
+/// Every particle as field `field`'s view shows it at `step` by latest-at: `(x, y, value,
+/// colour)` as bits, sorted; and the radii of all the tiles.
 fn plane_as_shown(path: &Path, field: &str, step: i64) -> (Vec<[u32; 4]>, BTreeSet<u32>) {
-    let tiles = latest_points(path, &format!("/plane/{field}/xy/particles"), step).unwrap();
+    let prefix = format!("/{}", super::encode::PARTICLES);
+    let tiles = latest_points(path, &prefix, field, step).unwrap();
     let mut points = Vec::new();
     let mut radii = BTreeSet::new();
     for (entity, t) in &tiles {
+        if entity == &prefix {
+            continue; // the flip
+        }
         let n = t.positions.len();
         assert!(n > 0, "{entity} shows no points");
         assert_eq!(t.values.len(), n, "{entity}: values");
@@ -1188,11 +1248,25 @@ fn only_changed_tiles_are_logged() {
     push_all(&rec, moved.clone());
     rec.finish().unwrap();
     let d = decode(&path);
+    let logged = tiles_logged(&d);
+    assert_eq!(logged[&0].len(), 16, "every tile at the first frame");
+    assert!(!logged.contains_key(&1), "nothing changed at step 1");
+    // Only its tile, with its positions and rho's colours and values (1.5 is a new colour in
+    // the unchanged range [1, 2]); p is as it was.
+    let tiling = super::tiles::Tiling::new(&first.x, first.y.as_ref().unwrap());
+    let (tile, _) = tiling
+        .tiles
+        .iter()
+        .find(|(_, m)| m.contains(&5050))
+        .unwrap();
+    let mut expected = tile_components(&["rho"], false, false);
+    expected.insert(Points2D::descriptor_positions().component.to_string());
+    assert_eq!(
+        logged[&2],
+        BTreeMap::from([(tile.clone(), expected)]),
+        "one tile changed at step 2"
+    );
     for f in ["rho", "p"] {
-        let logged = tiles_logged(&d, f);
-        assert_eq!(logged[&0].len(), 16, "{f}: every tile at the first frame");
-        assert!(!logged.contains_key(&1), "{f}: nothing changed at step 1");
-        assert_eq!(logged[&2].len(), 1, "{f}: one tile changed at step 2");
         assert_eq!(d.steps(&format!("/plane/{f}/xy/colorbar")), 3);
         let (shown, _) = plane_as_shown(&path, f, 2);
         assert_eq!(shown, plane_of(&moved, f), "{f} at step 2");
@@ -1278,59 +1352,99 @@ fn chamber_recording_shows_the_end_state_and_logs_only_changes() {
         assert_eq!(radii.len(), 1, "{f}: one radius over the tiles");
     }
 
-    // At each frame, the tiles logged are those with something new since the frame before.
+    // At each frame, the tiles logged are those with something new since the frame before,
+    // each once, with exactly what is new: its positions (once, whatever the fields), and each
+    // field's colours and values.
     let d = decode(&path);
+    assert_no_points_under_plane(&d);
+    let logged = tiles_logged(&d);
     let tiling = Tiling::new(&frames[0].x, frames[0].y.as_ref().unwrap());
     let tiles = tiling.tiles.len();
+    let names: Vec<String> = info.fields.iter().map(|f| sanitize(f)).collect();
+    let positions = Points2D::descriptor_positions().component.to_string();
     let mut bound = 0.0;
-    for f in &info.fields {
-        let logged = tiles_logged(&d, f);
-        let mut before: Option<Vec<[u32; 4]>> = None;
-        for frame in &frames {
-            let now = points_of(frame, f);
-            let mut expected = BTreeSet::new();
-            for (name, members) in &tiling.tiles {
-                let m = members.len();
-                let pick = |v: &[[u32; 4]], k: std::ops::Range<usize>| -> Vec<u32> {
-                    members
-                        .iter()
-                        .flat_map(|&i| v[i as usize][k.clone()].to_vec())
-                        .collect()
-                };
-                let new = |k: std::ops::Range<usize>| {
-                    before
-                        .as_ref()
-                        .is_none_or(|b| pick(&now, k.clone()) != pick(b, k))
-                };
-                let (pos_new, val_new, col_new) = (new(0..2), new(2..3), new(3..4));
-                if pos_new || val_new || col_new {
-                    expected.insert(name.clone());
-                    let mut parts = Vec::new();
-                    if pos_new {
-                        parts.push((8 * m, false));
-                    }
-                    if val_new {
-                        parts.push((4 * m, uniform(&pick(&now, 2..3))));
-                    }
-                    if col_new {
-                        parts.push((4 * m, uniform(&pick(&now, 3..4))));
-                    }
-                    bound += chunk_bound(&parts);
+    let mut before: Option<Vec<Vec<[u32; 4]>>> = None;
+    for frame in &frames {
+        let now: Vec<Vec<[u32; 4]>> = info.fields.iter().map(|f| points_of(frame, f)).collect();
+        let mut expected: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+        for (name, members) in &tiling.tiles {
+            let m = members.len();
+            let pick = |v: &[[u32; 4]], k: std::ops::Range<usize>| -> Vec<u32> {
+                members
+                    .iter()
+                    .flat_map(|&i| v[i as usize][k.clone()].to_vec())
+                    .collect()
+            };
+            let new = |f: usize, k: std::ops::Range<usize>| {
+                before
+                    .as_ref()
+                    .is_none_or(|b| pick(&now[f], k.clone()) != pick(&b[f], k))
+            };
+            let mut components = BTreeSet::new();
+            let mut parts = Vec::new();
+            if new(0, 0..2) {
+                components.insert(positions.clone());
+                parts.push((8 * m, false));
+            }
+            if before.is_none() {
+                components.insert(Points2D::descriptor_radii().component.to_string());
+            }
+            for (f, p) in names.iter().enumerate() {
+                if new(f, 2..3) {
+                    components.insert(super::encode::field_values(p).to_string());
+                    parts.push((4 * m, uniform(&pick(&now[f], 2..3))));
+                }
+                if new(f, 3..4) {
+                    components.insert(super::encode::field_colors(p).to_string());
+                    parts.push((4 * m, uniform(&pick(&now[f], 3..4))));
                 }
             }
-            let got = logged
-                .get(&(frame.step as i64))
-                .cloned()
-                .unwrap_or_default();
-            assert_eq!(got, expected, "{f}: tiles logged at step {}", frame.step);
-            if frame.step == frames[0].step {
-                assert_eq!(got.len(), tiles, "{f}: the first frame logs every tile");
+            if !components.is_empty() {
+                bound += chunk_bound(&parts);
+                expected.insert(name.clone(), components);
             }
-            before = Some(now);
+        }
+        let got = logged
+            .get(&(frame.step as i64))
+            .cloned()
+            .unwrap_or_default();
+        assert_eq!(got, expected, "tiles logged at step {}", frame.step);
+        if frame.step == frames[0].step {
+            assert_eq!(got.len(), tiles, "the first frame logs every tile");
+        }
+        before = Some(now);
+    }
+    // Each tile's positions once a frame at most (one row of one entity, whatever the fields),
+    // and the first frame's positions once in all: as many as there are particles.
+    let mut rows: BTreeMap<(String, i64), usize> = BTreeMap::new();
+    let mut first_positions = 0;
+    for chunk in &d.chunks {
+        let entity = chunk.entity_path().to_string();
+        let Some(col) = chunk.timelines().get(&"step".into()) else {
+            continue;
+        };
+        for (row, step) in col.times_raw().iter().enumerate() {
+            let Some(Ok(batch)) =
+                chunk.component_batch_raw(Points2D::descriptor_positions().component, row)
+            else {
+                continue;
+            };
+            if entity.starts_with("/particles/") {
+                *rows.entry((entity.clone(), *step)).or_default() += 1;
+                if *step == frames[0].step as i64 {
+                    first_positions += batch.len();
+                }
+            }
         }
     }
-    // Besides the tiles: each frame's colour bars and axis plots, the run's header, blueprint
-    // and log (`frames::BYTES_PER_FRAME`, measured for the content of a frame beside its
+    assert!(rows.values().all(|&r| r == 1), "{rows:?}");
+    assert_eq!(
+        first_positions,
+        end.len(),
+        "the first frame's positions, once"
+    );
+    // Besides the tiles: each frame's colour bars and axis plots, the run's header and log, and
+    // the layout (measured below) (`frames::BYTES_PER_FRAME`, measured for the content of a frame beside its
     // particles, counts the same and more).
     bound += frames.len() as f64 * crate::frames::BYTES_PER_FRAME[1] + 50_000.0;
 
@@ -1344,19 +1458,38 @@ fn chamber_recording_shows_the_end_state_and_logs_only_changes() {
         enc.log_every_tile();
         for f in &frames {
             enc.log_frame(&stream, f);
+            // The same layout as the recording's, with its mapping of colours for each tile.
+            if let Some(tiles) = enc.take_new_tiles() {
+                let layout = super::blueprint::messages(&info, "sphview", &tiles).unwrap();
+                stream.send_blueprint(layout.msgs, layout.activation);
+            }
             stream.flush_async().unwrap();
         }
         stream.flush_blocking().unwrap();
     }
+    // The layout alone (a view per field, each with a colour mapping for each tile).
+    let layout_file = dir.join("layout.rrd");
+    {
+        let stream = rerun::RecordingStreamBuilder::new("sphview")
+            .save(&layout_file)
+            .unwrap();
+        let names: Vec<String> = tiling.tiles.iter().map(|(n, _)| n.clone()).collect();
+        let layout = super::blueprint::messages(&info, "sphview", &names).unwrap();
+        stream.send_blueprint(layout.msgs, layout.activation);
+        stream.flush_blocking().unwrap();
+    }
+    let layout_bytes = std::fs::metadata(&layout_file).unwrap().len() as f64;
+    bound += layout_bytes;
     let bytes = std::fs::metadata(&path).unwrap().len() as f64;
     let full_bytes = std::fs::metadata(&full).unwrap().len() as f64;
     eprintln!(
         "chamber, 25 per unit, {} frames of {} particles, {tiles} tiles: {:.2} MB (bound {:.2} \
-         MB); every tile every frame: {:.2} MB ({:.2})",
+         MB, of which the layout {:.3} MB); every tile every frame: {:.2} MB ({:.2})",
         frames.len(),
         end.len(),
         bytes / 1e6,
         bound / 1e6,
+        layout_bytes / 1e6,
         full_bytes / 1e6,
         bytes / full_bytes
     );

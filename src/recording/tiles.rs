@@ -66,13 +66,14 @@ impl Tiling {
     }
 }
 
-/// What was last logged for one tile of one field (empty: nothing yet).
+/// What was last logged for one tile (empty: nothing yet).
 #[derive(Default)]
 pub(super) struct Logged {
     pub positions: Vec<f32>,
-    pub colors: Vec<u32>,
-    pub values: Vec<f32>,
     pub radius: Option<f32>,
+    /// Per plotted field, in the encoder's order: the colours and the values.
+    pub colors: Vec<Vec<u32>>,
+    pub values: Vec<Vec<f32>>,
 }
 
 /// True if `a` and `b` hold the same bits.

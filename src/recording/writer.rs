@@ -202,6 +202,11 @@ struct RunState {
     /// The last frame logged (for a gRPC client: while it was connected).
     last_frame: Option<FrameRef>,
     enc: Encoder,
+    /// What the layout is made of.
+    info: RunInfo,
+    app_id: String,
+    /// A layout was sent (2D: once the tiles are known, at the first frame logged).
+    layout_sent: bool,
     run: u32,
     may_block: bool,
     frames_at_start: u64,
@@ -223,7 +228,13 @@ fn open_run(
     } else {
         info.app_id.clone()
     };
-    let layout = blueprint::messages(info, &app_id)?;
+    // A 2D layout names the tiles of the plane, made at the first frame: it is sent then.
+    let layout = if info.dim >= 2 {
+        None
+    } else {
+        Some(blueprint::messages(info, &app_id, &[])?)
+    };
+    let layout_app_id = app_id.clone();
     let app_id = rerun::ApplicationId::try_new(app_id.clone())
         .map_err(|e| RecordingError::Rerun(format!("invalid application id {app_id:?}: {e}")))?;
     let builder = rerun::RecordingStreamBuilder::new(app_id)
@@ -261,7 +272,10 @@ fn open_run(
     let rec = builder
         .set_sinks(sinks)
         .map_err(|e| RecordingError::Rerun(e.to_string()))?;
-    rec.send_blueprint(layout.msgs, layout.activation);
+    let layout_sent = layout.is_some();
+    if let Some(layout) = layout {
+        rec.send_blueprint(layout.msgs, layout.activation);
+    }
 
     let enc = Encoder::new(info);
     enc.log_run_header(&rec, info, run);
@@ -276,6 +290,9 @@ fn open_run(
             files: file_states,
             last_frame: None,
             enc,
+            info: info.clone(),
+            app_id: layout_app_id,
+            layout_sent,
             run,
             may_block: cfg.may_block,
             frames_at_start: stats.frames_written.load(Ordering::Relaxed),
@@ -302,6 +319,17 @@ impl RunState {
         self.grpc
             .iter()
             .all(|g| matches!(g.status(), GrpcSinkConnectionState::Connected))
+    }
+
+    /// Sends the layout for the plane's `tiles` (each field's view maps its colours onto them).
+    fn send_layout(&mut self, tiles: &[String], stats: &Stats) {
+        match blueprint::messages(&self.info, &self.app_id, tiles) {
+            Ok(layout) => {
+                self.rec.send_blueprint(layout.msgs, layout.activation);
+                self.layout_sent = true;
+            }
+            Err(e) => stats.record_failure(format!("recording: no layout was sent: {e}")),
+        }
     }
 
     fn flush_async(&mut self) {
@@ -368,6 +396,10 @@ impl RunState {
     /// connection before it gives up, and there is no file to complete).
     fn close(mut self, stats: &Stats) {
         self.check(stats);
+        if !self.layout_sent && self.live() {
+            // A 2D run that logged no frame still gets its layout.
+            self.send_layout(&[], stats);
+        }
         if !self.grpc.is_empty() && !self.was_connected && !self.grpc_reported {
             for url in &self.urls {
                 stats.raise(cannot_connect(url), None, false);
@@ -516,6 +548,9 @@ pub(super) fn run(
                         let t0 = Instant::now();
                         state.set_time(frame.step, frame.t);
                         state.enc.log_frame(&state.rec, &frame);
+                        if let Some(tiles) = state.enc.take_new_tiles() {
+                            state.send_layout(&tiles, &stats);
+                        }
                         state.flush_async();
                         state.last_frame = Some(FrameRef {
                             step: frame.step,

@@ -538,7 +538,7 @@ fn save_2d_recording_decodes() {
     let rec = Recorder::start(&save_opts(&path, 4), &info_2d()).unwrap();
     const FRAMES: u64 = 4;
     for k in 0..FRAMES {
-        push_all(&rec, frame_2d(k, 100)); // 10,000 particles
+        push_all(&rec, frame_2d(k, 200)); // 40,000 particles in 4 x 4 tiles
         rec.metrics(Metrics {
             l1: vec![],
             ..metrics(k)
@@ -566,7 +566,7 @@ fn save_2d_recording_decodes() {
         assert_eq!(d.steps(&format!("/axis/{f}/plot/sph")), FRAMES as usize);
         for k in 0..FRAMES {
             let (shown, _) = plane_as_shown(&path, f, k as i64);
-            assert_eq!(shown, plane_of(&frame_2d(k, 100), f), "{f} at step {k}");
+            assert_eq!(shown, plane_of(&frame_2d(k, 200), f), "{f} at step {k}");
         }
         // Each field's view maps its colours onto every tile.
         let mapped = d
@@ -1200,8 +1200,8 @@ fn tiling_holds_every_particle_once() {
     x[18] = f64::INFINITY;
     let t = Tiling::new(&x, &y);
     assert_eq!(t.n, x.len());
-    // 150 spacings a side in tiles of 32: 5 x 5.
-    assert_eq!(t.tiles.len(), 25);
+    // 150 spacings a side in tiles of 64: 3 x 3.
+    assert_eq!(t.tiles.len(), 9);
     let mut seen = vec![0u32; x.len()];
     let mut names = BTreeSet::new();
     for (name, members) in &t.tiles {
@@ -1227,7 +1227,7 @@ fn only_changed_tiles_are_logged() {
     let dir = tmp_dir("tiles");
     let path = dir.join("tiles.rrd");
     let rec = Recorder::start(&save_opts(&path, 8), &info_2d()).unwrap();
-    let first = frame_2d(0, 100);
+    let first = frame_2d(0, 200); // 4 x 4 tiles
     push_all(&rec, first.clone());
     // The same particles again: nothing of the plane is logged.
     push_all(
@@ -1243,8 +1243,9 @@ fn only_changed_tiles_are_logged() {
         step: 2,
         ..first.clone()
     };
-    moved.x[5050] += 1e-3;
-    moved.fields[0].1[5050] = 1.5;
+    let centre = 200 * 100 + 100;
+    moved.x[centre] += 1e-3;
+    moved.fields[0].1[centre] = 1.5;
     push_all(&rec, moved.clone());
     rec.finish().unwrap();
     let d = decode(&path);
@@ -1257,7 +1258,7 @@ fn only_changed_tiles_are_logged() {
     let (tile, _) = tiling
         .tiles
         .iter()
-        .find(|(_, m)| m.contains(&5050))
+        .find(|(_, m)| m.contains(&(centre as u32)))
         .unwrap();
     let mut expected = tile_components(&["rho"], false, false);
     expected.insert(Points2D::descriptor_positions().component.to_string());

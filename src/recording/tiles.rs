@@ -9,9 +9,13 @@
 //! not rely on the solver's activity flags: a quiet particle keeps its bits, so its tile is not
 //! logged again unless its colour moves with the frame's colour range.
 
-/// A tile's side, in mean particle spacings (about 1,000 particles a tile): a tile logged costs
-/// its chunk's own bytes (schema, row and time columns, some hundreds of bytes) besides its data.
-pub(super) const TILE_SPACINGS: f64 = 32.0;
+/// A tile's side, in mean particle spacings (about 4,000 particles a tile). A tile logged costs
+/// its chunk's own bytes (schema, row and time columns, 1 to 2 kB) besides its data, and each
+/// tile costs the layout some 6.7 kB per field (a view's colour mapping for it); a larger tile
+/// logs more particles that did not change. Measured here, the chamber at 50 per unit to
+/// t = 0.5: tiles of 24, 32, 48, 64 and 96 spacings took 38.6, 32.7, 29.0, 26.3 and 28.1 MB; at
+/// 25 per unit, 32, 48, 64 and 96 took 7.4, 6.6, 6.6 and 6.7 MB.
+pub(super) const TILE_SPACINGS: f64 = 64.0;
 
 /// Which particles each tile holds.
 pub(super) struct Tiling {

@@ -435,11 +435,13 @@ impl crate::status::Observer for FailedRecording {
 /// over frames, a frame every 10 or 20 steps through the whole run) against its particles is a
 /// line through the air-air tube at 416 and 1616 particles (32.7 and 72.7 kB, 5 fields) and the
 /// chamber at 22,801 and 90,000 (0.65 and 2.49 MB, 4 fields). That was with every particle
-/// in every frame; a 2D recording now logs a tile of the plane only when something of it
-/// changed (`recording`), so a run whose disturbance covers part of the plane takes less (the
-/// chamber at 50 per unit to t = 0.5: half), and a coarse one, whose few tiles all change,
-/// about 1.3 times this (the chamber at 15 per unit to t = 0.2: 9.7 bytes).
-pub const BYTES_PER_PARTICLE_FIELD: [f64; 2] = [6.7, 6.9];
+/// in every frame. A 2D recording now logs its positions once for every field and a tile of the
+/// plane only when something of it changed (`recording`): 2D is the bytes of a run whose tiles
+/// all change at every frame, the worst case (the chamber at 15 per unit to t = 0.2: 1.10 MB for
+/// 6 frames of about 10,400 particles and 4 fields, its layout included), and a run whose disturbance
+/// covers part of the plane takes less (the chamber to t = 0.5 at 25 per unit: 0.6 of this, at
+/// 50 per unit: a third).
+pub const BYTES_PER_PARTICLE_FIELD: [f64; 2] = [6.7, 3.9];
 /// See [`BYTES_PER_PARTICLE_FIELD`].
 pub const BYTES_PER_FRAME: [f64; 2] = [19_000.0, 21_000.0];
 

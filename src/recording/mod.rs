@@ -46,7 +46,7 @@
 //! | `fields/{f}/plot/exact` | 1D: exact solution, `LineStrips2D` |
 //! | `fields/{f}/plot` | `Transform3D` display scale `(1, -s)`: flips y up, fits values to x |
 //! | `fields/{f}/plot/frame`, `.../ticks` | range box and labelled min/max/x ticks |
-//! | `plane/{f}/xy/particles/tile_{i}_{j}` | 2D: `Points2D` at `(x, y)` coloured by `f` (viridis) + raw `value`, one entity a tile |
+//! | `particles/xy/tile_{i}_{j}` | 2D: `Points2D` at `(x, y)` with a radius, and per field `f` its colours (viridis) `sphview.field.{f}:colors` and raw values `sphview.field.{f}:value`; one entity a tile, shared by every field's view |
 //! | `plane/{f}/xy/colorbar`, `.../colorbar_labels` | 2D: colour bar with the range of the frame |
 //! | `axis/{f}/plot/{sph,sph_line,exact}` | 2D: SPH (and exact) values along the +x semi-axis |
 //! | `metrics/l1/{name}`, `metrics/drift/{name}` | `Scalars` series |
@@ -63,13 +63,17 @@
 //! is changed, with 25% headroom, only at a frame whose values leave the current range, so the
 //! plot does not jump from frame to frame.
 //!
-//! The 2D plane logs only what changed. Its particles are split into square tiles of about
-//! 32 x 32 particles by where they are at the first frame (`tiles`); a particle stays in its
-//! tile for the whole run. At each frame a tile's positions, colours, values and radius are
-//! compared bit for bit with what was last logged for it, and only the components that differ
-//! are logged (everything at the first frame); Rerun's latest-at shows the other tiles as they
-//! were, which is what they still are. Quiet particles keep their bits, so most of the plane
-//! is written once. The scalar series, the colour bar and the axis plots come every frame.
+//! The 2D plane logs only what changed, and its positions once for every field. Its particles
+//! are split into square tiles of about 64 x 64 particles by where they are at the first frame
+//! (`tiles`); a particle stays in its tile for the whole run. At each frame a tile's positions,
+//! radius and each field's colours and values are compared bit for bit with what was last logged
+//! for it, and only the components that differ are logged, in one row (everything at the first
+//! frame); Rerun's latest-at shows the other tiles as they were, which is what they still are.
+//! Quiet particles keep their bits, so most of the plane is written once. The view of field `f`
+//! (origin `plane/{f}`) takes in the tiles and, by a visualizer component mapping per tile in the
+//! blueprint (unstable in Rerun 0.36), colours the points with `sphview.field.{f}:colors`; the
+//! layout names the tiles, so a 2D run sends it with its first frame. The scalar series, the
+//! colour bar and the axis plots come every frame.
 //!
 //! 2D colour maps use the frame's own min/max over fluid particles (non-finite values ignored,
 //! drawn magenta) so every frame has full contrast; the colour bar beside the domain labels the

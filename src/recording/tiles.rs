@@ -2,10 +2,10 @@
 //!
 //! The particles are split into square tiles by where they are at the first frame a run logs
 //! (their *home*): a particle belongs to one tile for the whole run, whatever its motion, so
-//! every particle is in exactly one tile entity. At each frame a tile's positions, colours,
-//! values and radius are compared, bit for bit, with what was last logged for it; only the
-//! components that differ are logged (all of them the first time), and a tile with nothing new
-//! is not logged at all. Rerun's latest-at then shows every tile as the frame has it. This does
+//! every particle is in exactly one tile entity, which every field's view shares. At each frame
+//! a tile's positions, radius and each field's colours and values are compared, bit for bit,
+//! with what was last logged for it; only the components that differ are logged (all of them
+//! the first time), and a tile with nothing new is not logged at all. Rerun's latest-at then shows every tile as the frame has it. This does
 //! not rely on the solver's activity flags: a quiet particle keeps its bits, so its tile is not
 //! logged again unless its colour moves with the frame's colour range.
 

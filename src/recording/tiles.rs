@@ -2,16 +2,20 @@
 //!
 //! The particles are split into square tiles by where they are at the first frame a run logs
 //! (their *home*): a particle belongs to one tile for the whole run, whatever its motion, so
-//! every particle is in exactly one tile entity. At each frame a tile's positions, colours,
-//! values and radius are compared, bit for bit, with what was last logged for it; only the
-//! components that differ are logged (all of them the first time), and a tile with nothing new
-//! is not logged at all. Rerun's latest-at then shows every tile as the frame has it. This does
+//! every particle is in exactly one tile entity, which every field's view shares. At each frame
+//! a tile's positions, radius and each field's colours and values are compared, bit for bit,
+//! with what was last logged for it; only the components that differ are logged (all of them
+//! the first time), and a tile with nothing new is not logged at all. Rerun's latest-at then shows every tile as the frame has it. This does
 //! not rely on the solver's activity flags: a quiet particle keeps its bits, so its tile is not
 //! logged again unless its colour moves with the frame's colour range.
 
-/// A tile's side, in mean particle spacings (about 1,000 particles a tile): a tile logged costs
-/// its chunk's own bytes (schema, row and time columns, some hundreds of bytes) besides its data.
-pub(super) const TILE_SPACINGS: f64 = 32.0;
+/// A tile's side, in mean particle spacings (about 4,000 particles a tile). A tile logged costs
+/// its chunk's own bytes (schema, row and time columns, 1 to 2 kB) besides its data, and each
+/// tile costs the layout some 6.7 kB per field (a view's colour mapping for it); a larger tile
+/// logs more particles that did not change. Measured here, the chamber at 50 per unit to
+/// t = 0.5: tiles of 24, 32, 48, 64 and 96 spacings took 38.6, 32.7, 29.0, 26.3 and 28.1 MB; at
+/// 25 per unit, 32, 48, 64 and 96 took 7.4, 6.6, 6.6 and 6.7 MB.
+pub(super) const TILE_SPACINGS: f64 = 64.0;
 
 /// Which particles each tile holds.
 pub(super) struct Tiling {
@@ -66,13 +70,14 @@ impl Tiling {
     }
 }
 
-/// What was last logged for one tile of one field (empty: nothing yet).
+/// What was last logged for one tile (empty: nothing yet).
 #[derive(Default)]
 pub(super) struct Logged {
     pub positions: Vec<f32>,
-    pub colors: Vec<u32>,
-    pub values: Vec<f32>,
     pub radius: Option<f32>,
+    /// Per plotted field, in the encoder's order: the colours and the values.
+    pub colors: Vec<Vec<u32>>,
+    pub values: Vec<Vec<f32>>,
 }
 
 /// True if `a` and `b` hold the same bits.

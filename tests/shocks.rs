@@ -142,9 +142,9 @@ fn another_tube_state_robust() {
     assert!(order(r400.0, r800.0, 1.0) >= 0.7);
 }
 
-/// The liquid-gas tube, robust preset: order >= 0.7 from 400 to 800 (measured 2.91e-3,
-/// 1.53e-3, 7.93e-4, 4.30e-4 scaled at 400..3200: 0.92 from 400 to 3200; the study's 1.04e-2,
-/// 6.89e-3, 4.59e-3, 3.20e-3: 0.57).
+/// The liquid-gas tube, robust preset: order >= 0.7 from 400 to 800 (measured with `bench
+/// --preset both` 1.74e-3, 8.76e-4, 4.40e-4, 2.21e-4 scaled at 400..3200: 0.99 from 400 to
+/// 3200; the study's 1.04e-2, 6.89e-3, 4.58e-3, 3.21e-3: 0.57).
 #[test]
 fn liquid_gas_robust_converges() {
     let l1: Vec<f64> = [400, 800]

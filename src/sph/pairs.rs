@@ -134,6 +134,12 @@ pub struct PairKernel {
     switch: bool,
     /// The conductivity's `alpha_e` part has the pressure signal, on every pair.
     cond_pressure: bool,
+    /// The conductivity's signal times the pair's mean shock-switch factor
+    /// (`conduction_switch`, with the switch on).
+    cond_switch: bool,
+    /// `conduction_by_jump`: the threshold `f_0` of the pressure-signal conduction's jump
+    /// weight and `1 / (1 - f_0)` (0 for `f_0 >= 1`).
+    cond_jump: Option<(f64, f64)>,
     cond_across: bool,
     impedance: bool,
     heat_by_mass: bool,
@@ -249,6 +255,11 @@ impl PairKernel {
             switch: p.switch_on(),
             cond_pressure: p.conductivity_on()
                 && p.conductivity_signal == ConductivitySignal::Pressure,
+            cond_switch: p.conduction_switch && p.switch_on(),
+            cond_jump: p.conduction_by_jump.then(|| {
+                let f_0 = p.conduction_jump_min;
+                (f_0, if f_0 < 1.0 { 1.0 / (1.0 - f_0) } else { 0.0 })
+            }),
             cond_across: p.conduction_between_phases,
             impedance: p.impedance_mean,
             heat_by_mass: p.viscous_heat_by_mass,
@@ -358,7 +369,13 @@ impl PairKernel {
         let c = L::splat;
         let fbar = signal::mean(g_i, g_j) * dx.dot(dx).sqrt();
         let rhobar = signal::mean(i.get(Rho), j.get(Rho));
-        let vs = c(self.p.alpha_e) * signal::pressure_signal(i.get(P), j.get(P), rhobar);
+        let mut vs = c(self.p.alpha_e) * signal::pressure_signal(i.get(P), j.get(P), rhobar);
+        if self.cond_switch {
+            vs = vs * signal::mean(i.get(Alpha), j.get(Alpha));
+        }
+        if let Some((f_0, scale)) = self.cond_jump {
+            vs = vs * signal::jump_weight(i.get(P), j.get(P), c(f_0), c(scale));
+        }
         let factor = conductivity::pair_factor(vs, i.get(E), j.get(E), rhobar, fbar);
         conductivity::pair_shares(i.get(M), j.get(M), factor)
     }
@@ -492,7 +509,10 @@ impl PairKernel {
             let on = within(self.cond_across);
             if self.cond_on && !(self.cond_pressure && pr.beta_e == 0.0) && L::any(on) {
                 let alpha_e = if self.cond_pressure { 0.0 } else { pr.alpha_e };
-                let vs = signal::vsig(c(alpha_e), c(pr.beta_e), cbar, w);
+                let mut vs = signal::vsig(c(alpha_e), c(pr.beta_e), cbar, w);
+                if self.cond_switch {
+                    vs = vs * signal::mean(i.get(Alpha), j.get(Alpha));
+                }
                 let factor =
                     conductivity::pair_factor(vs, i.get(E), j.get(E), rhobar, fbar).masked(on);
                 let (k_i, k_j) = conductivity::pair_shares(m_i, m_j, factor);
@@ -994,6 +1014,34 @@ mod tests {
                 },
             ),
             (
+                "sound-signal conduction through the switch",
+                SchemeParams {
+                    shock_switch: true,
+                    conduction_switch: true,
+                    ..base
+                },
+            ),
+            (
+                "pressure-signal conduction through the switch",
+                SchemeParams {
+                    shock_switch: true,
+                    conduction_switch: true,
+                    conductivity_signal: ConductivitySignal::Pressure,
+                    ..base
+                },
+            ),
+            (
+                "pressure-signal conduction by the jump, through the switch",
+                SchemeParams {
+                    shock_switch: true,
+                    conduction_switch: true,
+                    conduction_by_jump: true,
+                    conduction_jump_min: 0.3,
+                    conductivity_signal: ConductivitySignal::Pressure,
+                    ..base
+                },
+            ),
+            (
                 "interface pressure",
                 SchemeParams {
                     interface_pressure: true,
@@ -1049,6 +1097,71 @@ mod tests {
                 },
             ),
         ]
+    }
+
+    /// With `conduction_switch`, each pair's conduction is the ungated one times the pair's
+    /// mean switch factor, of either signal: pairs whose factors are 0 conduct nothing, pairs
+    /// at 1 conduct as without the gate, and the other terms do not change.
+    #[test]
+    fn conduction_through_the_switch_scales_by_the_pair_mean() {
+        let mut r = Rng(7);
+        for signal in ConductivitySignal::ALL {
+            let ungated = SchemeParams {
+                alpha_e: 0.5,
+                beta_e: 1.0,
+                shock_switch: true,
+                conductivity_signal: signal,
+                ..SchemeParams::default()
+            };
+            let gated = SchemeParams {
+                conduction_switch: true,
+                ..ungated
+            };
+            let none = SchemeParams {
+                alpha_e: 0.0,
+                beta_e: 0.0,
+                ..ungated
+            };
+            let heat = |p: &SchemeParams, a: &Packed<DVec2>, b: &Packed<DVec2>| {
+                let (mut sa, mut sb) = (Acc::<DVec2>::default(), Acc::<DVec2>::default());
+                PairKernel::new(p).one(a, b, (r_w(a, b), r_w(b, a)), &mut sa, &mut sb);
+                (sa, sb)
+            };
+            for _ in 0..200 {
+                let (mut a, mut b) = (record(&mut r, 0), record(&mut r, 0));
+                let (f_a, f_b) = (r.unit(), r.unit());
+                (a.alpha, b.alpha) = (f_a, f_b);
+                let (g, u, o) = (
+                    heat(&gated, &a, &b),
+                    heat(&ungated, &a, &b),
+                    heat(&none, &a, &b),
+                );
+                let k = 0.5 * (f_a + f_b);
+                for (g, u, o) in [(g.0, u.0, o.0), (g.1, u.1, o.1)] {
+                    let want = o.heat + k * (u.heat - o.heat);
+                    let scale = o.heat.abs() + (u.heat - o.heat).abs();
+                    assert!(
+                        (g.heat - want).abs() <= 1e-12 * scale.max(1e-300),
+                        "{signal:?}: {} against {want}",
+                        g.heat
+                    );
+                    assert_eq!(
+                        (g.force, g.visc, g.div, g.flux),
+                        (o.force, o.visc, o.div, o.flux)
+                    );
+                }
+                (a.alpha, b.alpha) = (0.0, 0.0);
+                assert_eq!(heat(&gated, &a, &b).0.heat, heat(&none, &a, &b).0.heat);
+                (a.alpha, b.alpha) = (1.0, 1.0);
+                assert_eq!(heat(&gated, &a, &b).0.heat, heat(&ungated, &a, &b).0.heat);
+            }
+        }
+    }
+
+    /// A kernel value for the pair `(a, b)` at `a`'s smoothing length.
+    fn r_w(a: &Packed<DVec2>, b: &Packed<DVec2>) -> f64 {
+        let r2 = (a.x - b.x).length_squared();
+        (-r2 * a.inv_h2).exp()
     }
 
     /// The pair loop of a particle and its partners in `F64x4` lanes (both vector levels the

@@ -157,6 +157,11 @@ pub struct SchemeParams {
     pub switch_min: f64,
     pub switch_decay: f64,
     pub switch_viscosity: bool,
+    /// Scale the conductivity's signal (both parts) by the pair's mean shock-switch factor.
+    pub conduction_switch: bool,
+    /// Weight the pressure-signal conduction by the pair's relative pressure jump.
+    pub conduction_by_jump: bool,
+    pub conduction_jump_min: f64,
     pub conductivity_signal: ConductivitySignal,
     /// The preset the other fields started from (`label` names what differs from it).
     pub preset: Preset,
@@ -186,6 +191,9 @@ impl Default for SchemeParams {
             switch_min: 0.1,
             switch_decay: 0.1,
             switch_viscosity: true,
+            conduction_switch: false,
+            conduction_by_jump: false,
+            conduction_jump_min: 0.0,
             conductivity_signal: ConductivitySignal::Sound,
             preset: Preset::Study,
         }
@@ -407,6 +415,21 @@ pub const FIELDS: &[Field] = &[
         "switch-flux-only",
         "Shock switch: scale alpha_v too (off, the switch acts on the mass flux alone and the viscosity keeps its full alpha_v)."
     ),
+    switch!(
+        conduction_switch,
+        "switch-cond",
+        "Shock switch: scale the conductivity's signal (both parts, either signal) by the pair's mean factor too, so heat flows at shocks and out of a blast's start but not across a contact once the factor has decayed there. Needs shock_switch."
+    ),
+    switch!(
+        conduction_by_jump,
+        "cond-jump",
+        "Pressure-signal conduction times a weight of the pair's relative pressure jump f = |P_i - P_j| / (|P_i| + |P_j|): max(0, (f - conduction_jump_min) / (1 - conduction_jump_min)), full across a jump into near vacuum (a blast's core and front), zero at a contact's blip or a weak shock's pairs below the threshold. Only with conductivity_signal = pressure."
+    ),
+    coefficient!(
+        conduction_jump_min,
+        "cj_min",
+        "Conduction by the jump: the threshold of f (a pressure ratio r gives f = (r - 1) / (r + 1): 1/3 is r = 2); at 1 or more nothing conducts."
+    ),
     choice!(
         conductivity_signal,
         ConductivitySignal,
@@ -530,8 +553,11 @@ impl SchemeParams {
         let mut coefficients = Vec::new();
         let mut options = String::new();
         // The switch's coefficients are named only when it is on.
-        let shown =
-            |f: &&Field| f.key != "preset" && (self.shock_switch || !f.key.starts_with("switch_"));
+        let shown = |f: &&Field| {
+            f.key != "preset"
+                && (self.shock_switch || !f.key.starts_with("switch_"))
+                && (self.conduction_by_jump || f.key != "conduction_jump_min")
+        };
         for f in FIELDS.iter().filter(shown) {
             let v = f.get(self);
             match v {

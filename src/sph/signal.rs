@@ -25,6 +25,29 @@ pub fn pressure_signal<L: Lane>(p_i: L, p_j: L, rhobar: L) -> L {
     ((zero - dp.min(zero - dp)) / rhobar).sqrt()
 }
 
+/// The relative pressure jump of a pair, `f = |P_i - P_j| / (|P_i| + |P_j|)` in `[0, 1]` (0
+/// where both pressures are 0): 1 across a jump into near vacuum (a blast's front), about 0.1
+/// at a contact's pressure blip; a pressure ratio `r` gives `(r - 1) / (r + 1)`.
+#[inline(always)]
+pub fn jump_fraction<L: Lane>(p_i: L, p_j: L) -> L {
+    let zero = L::splat(0.0);
+    // |x| = -min(x, -x).
+    let abs = |x: L| zero - x.min(zero - x);
+    let sum = abs(p_i) + abs(p_j);
+    (abs(p_i - p_j) / sum).masked(zero.lt(sum))
+}
+
+/// The weight of `conduction_by_jump`: `max(0, (f - f_0) / (1 - f_0))` of the pair's
+/// `jump_fraction` `f`, with `scale = 1 / (1 - f_0)` (0 for `f_0 >= 1`): 0 below the
+/// threshold, 1 at `f = 1`, linear between.
+#[inline(always)]
+pub fn jump_weight<L: Lane>(p_i: L, p_j: L, f_0: L, scale: L) -> L {
+    let zero = L::splat(0.0);
+    let w = (jump_fraction(p_i, p_j) - f_0) * scale;
+    // max(w, 0) = -min(-w, 0).
+    zero - (zero - w).min(zero)
+}
+
 /// The sound speed of the impedance mean, for a pair of two phases (`impedance_mean`):
 /// `c* = c_i c_j (rho_i + rho_j) / (rho_i c_i + rho_j c_j)`, so that `rho_h c* = 2 Z_i Z_j /
 /// (Z_i + Z_j)` with `Z = rho c` and `rho_h = 2 rho_i rho_j / (rho_i + rho_j)` the density the
@@ -107,5 +130,40 @@ mod tests {
             reference: |[pi, pj, rb]: [f64; 3]| [((pi - pj).abs() / rb).sqrt()],
             tol: 1e-12
         );
+        check_lanes!(
+            "signal::jump_fraction",
+            draw,
+            |p_i, p_j, _rhobar| [jump_fraction(p_i, p_j)],
+            reference: |[pi, pj, _]: [f64; 3]| [(pi - pj).abs() / (pi.abs() + pj.abs())],
+            tol: 1e-12
+        );
+        // Both pressures zero: no jump (not 0 / 0).
+        assert_eq!(jump_fraction(0.0, 0.0), 0.0);
+        assert_eq!(jump_fraction(1e-6, 62.5), (62.5 - 1e-6) / (62.5 + 1e-6));
+        let draw = |r: &mut crate::sph::lane::check::Rng| {
+            let f_0 = r.range(0.0, 0.9);
+            [
+                r.range(-1e5, 1e9),
+                r.range(-1e5, 1e9),
+                f_0,
+                1.0 / (1.0 - f_0),
+            ]
+        };
+        check_lanes!(
+            "signal::jump_weight",
+            draw,
+            |p_i, p_j, f_0, scale| [jump_weight(p_i, p_j, f_0, scale)],
+            reference: |[pi, pj, f0, _]: [f64; 4]| {
+                let f = (pi - pj).abs() / (pi.abs() + pj.abs());
+                [((f - f0) / (1.0 - f0)).max(0.0)]
+            },
+            tol: 1e-12
+        );
+        // A pressure ratio of 2 is the threshold 1/3; a ratio of 1.3 (a contact's blip) is
+        // under it; a blast's front (ratio 6e7) takes the full weight to 1e-7.
+        let third = 1.0 / 3.0;
+        assert_eq!(jump_weight(1.0, 1.3, third, 1.5), 0.0);
+        assert!(jump_weight(1.0, 2.0, third, 1.5).abs() < 1e-15);
+        assert!((jump_weight(1e-6, 62.5, third, 1.5) - 1.0).abs() < 1e-7);
     }
 }

@@ -242,6 +242,10 @@ fn sedov_robust_shock_radius_at_50() {
 /// times the exact 0.155 and the density peak at least 0.75 of the exact 6. Not met: measured
 /// at 100 the shock is -2.93 spacings off (study -4.34; -0.56 at 50), the thermal energy 0.397
 /// (study 0.469), the peak 5.43 (study 5.30). Ignored also for its cost (about a minute).
+/// Robust with pressure-signal conduction gated by the switch (`alpha_e = 1`,
+/// `conduction_switch`) meets all three (-0.18 spacings, 0.225, 5.29), but costs the chamber's
+/// e along +x 28 % at 25 per unit (5.21e-2 against the study's 4.078e-2), so it is not the
+/// preset (docs/shocks.md, "Conduction at a blast").
 #[test]
 #[ignore = "target not met: shock -2.93 spacings, thermal energy within R/2 0.397 (<= 0.233); slow"]
 fn sedov_robust_at_100() {

@@ -260,6 +260,39 @@ fn sedov_robust_at_100() {
     assert!(s.rho_peak >= 0.75 * s.rho_peak_exact, "peak {}", s.rho_peak);
 }
 
+/// The option that meets the Sedov targets at 100 per unit, though not the preset: robust with
+/// pressure-signal conduction gated by the shock switch (`alpha_e = 1`, `conduction_switch`).
+/// Measured -0.18 spacings, thermal 0.225, peak 5.29 (at 50: +0.86, 0.243, 4.27). It costs the
+/// chamber's e along +x (5.21e-2 at 25 per unit against the study's 4.078e-2), which is why
+/// the preset has no conduction (docs/shocks.md, "Conduction at a blast"). Ignored for its cost.
+#[test]
+#[ignore = "slow: Sedov at 100 per unit"]
+fn sedov_gated_conduction_at_100() {
+    let mut o = at("robust", 100, None);
+    o.extend(
+        [
+            "scheme.alpha_e=1",
+            "scheme.conductivity_signal=pressure",
+            "scheme.conduction_switch=true",
+        ]
+        .map(String::from),
+    );
+    let r = run("cases/hard/sedov.toml", &o);
+    let s = r.summary.sedov_errors.expect("a Sedov reference");
+    let off = s.shock_spacings.expect("a shock found");
+    eprintln!(
+        "Sedov gated conduction 100: shock {off:+.2}, thermal {}, peak {}",
+        s.core_thermal, s.rho_peak
+    );
+    assert!(off.abs() <= 1.0, "shock {off} spacings off");
+    assert!(
+        s.core_thermal <= 1.5 * s.core_thermal_exact,
+        "thermal {}",
+        s.core_thermal
+    );
+    assert!(s.rho_peak >= 0.75 * s.rho_peak_exact, "peak {}", s.rho_peak);
+}
+
 /// The 2D air-air chamber at 25 per unit: L1 along +x against the grid reference no worse
 /// than the study's (measured study rho 1.043e-2, p 1.422e-2, e 4.078e-2; robust 9.85e-3,
 /// 1.374e-2, 4.078e-2; at 50 per unit study 6.52e-3 and robust 6.12e-3 in rho).

@@ -249,8 +249,17 @@ fn sedov_robust_shock_radius_at_50() {
 #[test]
 #[ignore = "target not met: shock -2.93 spacings, thermal energy within R/2 0.397 (<= 0.233); slow"]
 fn sedov_robust_at_100() {
-    let s = sedov("robust", 100);
+    sedov_targets_at_100("robust", &sedov("robust", 100));
+}
+
+/// The Sedov targets at 100 per unit: the shock within a spacing, the thermal energy within R/2
+/// at most 1.5 times the exact, the density peak at least 0.75 of the exact.
+fn sedov_targets_at_100(what: &str, s: &sphview::sedov::compare::SedovComparison) {
     let off = s.shock_spacings.expect("a shock found");
+    eprintln!(
+        "Sedov {what} 100: shock {off:+.2}, thermal {}, peak {}",
+        s.core_thermal, s.rho_peak
+    );
     assert!(off.abs() <= 1.0, "shock {off} spacings off");
     assert!(
         s.core_thermal <= 1.5 * s.core_thermal_exact,
@@ -279,18 +288,7 @@ fn sedov_gated_conduction_at_100() {
     );
     let r = run("cases/hard/sedov.toml", &o);
     let s = r.summary.sedov_errors.expect("a Sedov reference");
-    let off = s.shock_spacings.expect("a shock found");
-    eprintln!(
-        "Sedov gated conduction 100: shock {off:+.2}, thermal {}, peak {}",
-        s.core_thermal, s.rho_peak
-    );
-    assert!(off.abs() <= 1.0, "shock {off} spacings off");
-    assert!(
-        s.core_thermal <= 1.5 * s.core_thermal_exact,
-        "thermal {}",
-        s.core_thermal
-    );
-    assert!(s.rho_peak >= 0.75 * s.rho_peak_exact, "peak {}", s.rho_peak);
+    sedov_targets_at_100("gated conduction", &s);
 }
 
 /// The 2D air-air chamber at 25 per unit: L1 along +x against the grid reference no worse

@@ -271,7 +271,8 @@ fn sedov_targets_at_100(what: &str, s: &sphview::sedov::compare::SedovComparison
 
 /// The option that meets the Sedov targets at 100 per unit, though not the preset: robust with
 /// pressure-signal conduction gated by the shock switch (`alpha_e = 1`, `conduction_switch`).
-/// Measured -0.18 spacings, thermal 0.225, peak 5.29 (at 50: +0.86, 0.243, 4.27). It costs the
+/// Measured -0.18 spacings, thermal 0.225, peak 5.29 (at 50: +0.86, 0.243, 4.27; at 200 the
+/// shock is -3.41 spacings off, so the shock's target at 200 is not met either). It costs the
 /// chamber's e along +x (5.21e-2 at 25 per unit against the study's 4.078e-2), which is why
 /// the preset has no conduction (docs/shocks.md, "Conduction at a blast"). Ignored for its cost.
 #[test]

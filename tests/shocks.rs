@@ -298,12 +298,24 @@ fn sedov_robust_shock_radius_at_50() {
 /// times the exact 0.155 and the density peak at least 0.75 of the exact 6. Not met in full:
 /// measured the shock +1.28 spacings off (study -4.34), the thermal energy 0.195 (met; study
 /// 0.469), the peak 4.46 (0.74 of 6; study 5.30, whose shell is too dense). Ignored also for
-/// its cost (about a minute).
+/// its cost (about a minute). With the flux between equal masses (the preset before), the
+/// pressure-signal conduction gated by the switch (`alpha_e = 1`, `conduction_switch`) met all
+/// three (-0.18 spacings, 0.225, 5.29) but cost the chamber's e along +x 28 % at 25 per unit
+/// (docs/shocks.md, "Conduction at a blast").
 #[test]
 #[ignore = "target not met: shock +1.28 spacings, peak 0.74 of exact; slow"]
 fn sedov_robust_at_100() {
-    let s = sedov("robust", 100);
+    sedov_targets_at_100("robust", &sedov("robust", 100));
+}
+
+/// The Sedov targets at 100 per unit: the shock within a spacing, the thermal energy within R/2
+/// at most 1.5 times the exact, the density peak at least 0.75 of the exact.
+fn sedov_targets_at_100(what: &str, s: &sphview::sedov::compare::SedovComparison) {
     let off = s.shock_spacings.expect("a shock found");
+    eprintln!(
+        "Sedov {what} 100: shock {off:+.2}, thermal {}, peak {}",
+        s.core_thermal, s.rho_peak
+    );
     assert!(off.abs() <= 1.0, "shock {off} spacings off");
     assert!(
         s.core_thermal <= 1.5 * s.core_thermal_exact,
@@ -311,6 +323,32 @@ fn sedov_robust_at_100() {
         s.core_thermal
     );
     assert!(s.rho_peak >= 0.75 * s.rho_peak_exact, "peak {}", s.rho_peak);
+}
+
+/// The option that meets the Sedov targets at 100 per unit, though not the preset: robust with
+/// pressure-signal conduction gated by the shock switch (`alpha_e = 1`, `conduction_switch`).
+/// Measured -0.18 spacings, thermal 0.225, peak 5.29 (at 50: +0.86, 0.243, 4.27; at 200 the
+/// shock is -3.41 spacings off, so the shock's target at 200 is not met either). It costs the
+/// chamber's e along +x (5.21e-2 at 25 per unit against the study's 4.078e-2), which is why
+/// the preset has no conduction (docs/shocks.md, "Conduction at a blast"). Measured on the
+/// robust preset before its flux was restricted to mass jumps, which this test puts back.
+/// Ignored for its cost.
+#[test]
+#[ignore = "slow: Sedov at 100 per unit"]
+fn sedov_gated_conduction_at_100() {
+    let mut o = at("robust", 100, None);
+    o.extend(
+        [
+            "scheme.mass_flux_equal_masses=true",
+            "scheme.alpha_e=1",
+            "scheme.conductivity_signal=pressure",
+            "scheme.conduction_switch=true",
+        ]
+        .map(String::from),
+    );
+    let r = run("cases/hard/sedov.toml", &o);
+    let s = r.summary.sedov_errors.expect("a Sedov reference");
+    sedov_targets_at_100("gated conduction", &s);
 }
 
 /// The 2D air-air chamber at 25 per unit: L1 along +x against the grid reference no worse

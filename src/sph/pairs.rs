@@ -1148,7 +1148,7 @@ mod tests {
                 (sa, sb)
             };
             for _ in 0..200 {
-                let (mut a, mut b) = (record(&mut r, 0), record(&mut r, 0));
+                let (mut a, mut b) = (record(&mut r, 0, false), record(&mut r, 0, false));
                 let (f_a, f_b) = (r.unit(), r.unit());
                 (a.alpha, b.alpha) = (f_a, f_b);
                 let (g, u, o) = (

@@ -325,6 +325,48 @@ fn sedov_targets_at_100(what: &str, s: &sphview::sedov::compare::SedovComparison
     assert!(s.rho_peak >= 0.75 * s.rho_peak_exact, "peak {}", s.rho_peak);
 }
 
+/// The robust preset with pressure-signal conduction at alpha_e 0.3, gated by the shock switch
+/// and kept between equal masses (`conduction_across_mass_jumps = false`): a blast's variant.
+const BLAST_CONDUCTION: [&str; 4] = [
+    "scheme.alpha_e=0.3",
+    "scheme.conductivity_signal=pressure",
+    "scheme.conduction_switch=true",
+    "scheme.conduction_across_mass_jumps=false",
+];
+
+fn sedov_with(per_unit: u32, keys: &[&str]) -> sphview::sedov::compare::SedovComparison {
+    let mut o = at("robust", per_unit, None);
+    o.extend(keys.iter().map(|k| k.to_string()));
+    let r = run("cases/hard/sedov.toml", &o);
+    r.summary.sedov_errors.expect("a Sedov reference")
+}
+
+/// Sedov at 50 per unit with the blast's conduction: the shock within a spacing (measured
+/// +0.92, thermal within R/2 0.216, peak 3.98), where the preset alone is +1.06 spacings off.
+#[test]
+fn sedov_blast_conduction_at_50() {
+    let s = sedov_with(50, &BLAST_CONDUCTION);
+    let off = s.shock_spacings.expect("a shock found");
+    assert!(off.abs() <= 1.0, "shock {off} spacings off");
+    assert!(
+        s.core_thermal <= 1.5 * s.core_thermal_exact,
+        "thermal {}",
+        s.core_thermal
+    );
+}
+
+/// Sedov at 100 per unit with the blast's conduction meets the three targets (measured +0.94
+/// spacings, thermal 0.177, peak 4.55). Not the preset: it costs the 2D chamber at 100 per unit
+/// 10 % in e along +x (1.236e-2 against 1.121e-2 without it; the study's 1.091e-2), and at 25
+/// per unit e is 4.074e-2, just within the study's 4.078e-2 (docs/shocks.md). Ignored for its
+/// cost.
+#[test]
+#[ignore = "slow: Sedov at 100 per unit"]
+fn sedov_blast_conduction_at_100() {
+    let s = sedov_with(100, &BLAST_CONDUCTION);
+    sedov_targets_at_100("blast conduction", &s);
+}
+
 /// The option that meets the Sedov targets at 100 per unit, though not the preset: robust with
 /// pressure-signal conduction gated by the shock switch (`alpha_e = 1`, `conduction_switch`).
 /// Measured -0.18 spacings, thermal 0.225, peak 5.29 (at 50: +0.86, 0.243, 4.27; at 200 the

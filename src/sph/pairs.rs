@@ -143,6 +143,8 @@ pub struct PairKernel {
     /// weight and `1 / (1 - f_0)` (0 for `f_0 >= 1`).
     cond_jump: Option<(f64, f64)>,
     cond_across: bool,
+    /// Conduction acts across a jump of the particle mass too.
+    cond_across_masses: bool,
     impedance: bool,
     heat_by_mass: bool,
     interface_pressure: bool,
@@ -245,6 +247,14 @@ pub struct Dissipation<L, P> {
     pub heat: Option<(L, L)>,
 }
 
+/// Where the pair's particles differ in mass (bit for bit): with equal initial volumes, a
+/// contact of two densities (`mass_flux_equal_masses`, `conduction_across_mass_jumps`).
+#[inline(always)]
+fn mass_jump<L: Lane, P: Point<L>>(i: &impl Side<L, P>, j: &impl Side<L, P>) -> L::Mask {
+    let dm = i.get(Field::M) - j.get(Field::M);
+    L::splat(0.0).lt(dm * dm)
+}
+
 impl PairKernel {
     pub fn new(p: &SchemeParams) -> PairKernel {
         PairKernel {
@@ -264,6 +274,7 @@ impl PairKernel {
                 (f_0, if f_0 < 1.0 { 1.0 / (1.0 - f_0) } else { 0.0 })
             }),
             cond_across: p.conduction_between_phases,
+            cond_across_masses: p.conduction_across_mass_jumps,
             impedance: p.impedance_mean,
             heat_by_mass: p.viscous_heat_by_mass,
             interface_pressure: p.interface_pressure,
@@ -338,6 +349,10 @@ impl PairKernel {
             // Within a phase only, where conduction between phases is off.
             if let (false, Some(same)) = (self.cond_across, same) {
                 (q_i, q_j) = (q_i.masked(same), q_j.masked(same));
+            }
+            if !self.cond_across_masses {
+                let jump = mass_jump(i, j);
+                (q_i, q_j) = (L::select(jump, c(0.0), q_i), L::select(jump, c(0.0), q_j));
             }
             let d = dissipation.get_or_insert(Dissipation {
                 flux: None,
@@ -478,8 +493,7 @@ impl PairKernel {
         let mut flux = None;
         let mut on = within(self.flux_across);
         if !self.flux_equal_masses {
-            let dm = i.get(M) - j.get(M);
-            on = L::both(on, c(0.0).lt(dm * dm));
+            on = L::both(on, mass_jump(i, j));
         }
         if self.flux_on && L::any(on) {
             let vs = signal::vsig(alpha_rho, c(pr.beta_rho), cbar, w);
@@ -520,8 +534,11 @@ impl PairKernel {
                 if self.cond_switch {
                     vs = vs * signal::mean(i.get(Alpha), j.get(Alpha));
                 }
-                let factor =
+                let mut factor =
                     conductivity::pair_factor(vs, i.get(E), j.get(E), rhobar, fbar).masked(on);
+                if !self.cond_across_masses {
+                    factor = L::select(mass_jump(i, j), c(0.0), factor);
+                }
                 let (k_i, k_j) = conductivity::pair_shares(m_i, m_j, factor);
                 (heat_i, heat_j) = (heat_i + k_i, heat_j + k_j);
             }
@@ -1011,6 +1028,23 @@ mod tests {
                 },
             ),
             (
+                "conduction between equal masses only",
+                SchemeParams {
+                    conduction_across_mass_jumps: false,
+                    ..base
+                },
+            ),
+            (
+                "pressure-signal conduction between equal masses only, gated",
+                SchemeParams {
+                    conduction_across_mass_jumps: false,
+                    conductivity_signal: ConductivitySignal::Pressure,
+                    conduction_switch: true,
+                    shock_switch: true,
+                    ..base
+                },
+            ),
+            (
                 "flux across mass jumps only",
                 SchemeParams {
                     mass_flux_equal_masses: false,
@@ -1292,41 +1326,95 @@ mod tests {
         }
     }
 
-    /// With `mass_flux_equal_masses` off, particles of one mass exchange no flux, and particles
-    /// of two masses the same as with it on, to the bit.
-    #[test]
-    fn the_flux_between_equal_masses_is_an_option() {
+    /// A pair term that an option keeps to pairs of one mass (`equal: true`) or to pairs across
+    /// a mass jump (`equal: false`): on the other pairs it is zero with the option, and on its
+    /// own pairs the same bits as without it. `term` reads the term from a pair's shares.
+    fn check_mass_option(
+        without: SchemeParams,
+        with: SchemeParams,
+        equal: bool,
+        term: fn(&Shares<f64, DVec2>) -> f64,
+    ) {
         let mut r = Rng(7);
-        let on = PairKernel::new(&SchemeParams::default());
-        let off = PairKernel::new(&SchemeParams {
-            mass_flux_equal_masses: false,
-            ..SchemeParams::default()
-        });
-        let (mut equal_on, mut equal_off, mut unequal) = (0.0_f64, 0.0_f64, 0);
+        let (without, with) = (PairKernel::new(&without), PairKernel::new(&with));
+        let (mut dropped, mut removed, mut kept) = (0.0_f64, 0.0_f64, 0);
         for _ in 0..500 {
             let a = record(&mut r, 0, true);
-            let equal = r.unit() < 0.5;
-            let b = record(&mut r, 0, equal);
+            let same_mass = r.unit() < 0.5;
+            let b = record(&mut r, 0, same_mass);
             // Approaching, so that the dissipation acts.
             let b = Packed {
                 v: a.v - (b.x - a.x) * 10.0,
                 ..b
             };
             let w = (r.scale(1e-3, 3e3), r.scale(1e-3, 3e3));
-            let flux = |k: &PairKernel| {
-                let sh = k.terms(&a, &b, w, || true);
-                sh.dissipation.and_then(|d| d.flux).unwrap_or(0.0)
-            };
-            let (f_on, f_off) = (flux(&on), flux(&off));
-            if a.m == b.m {
-                equal_on = equal_on.max(f_on.abs());
-                equal_off = equal_off.max(f_off.abs());
+            let at = |k: &PairKernel| term(&k.terms(&a, &b, w, || true));
+            let (t_without, t_with) = (at(&without), at(&with));
+            if (a.m == b.m) == equal {
+                assert_eq!(t_without.to_bits(), t_with.to_bits());
+                kept += usize::from(t_with != 0.0);
             } else {
-                assert_eq!(f_on.to_bits(), f_off.to_bits());
-                unequal += usize::from(f_on != 0.0);
+                dropped = dropped.max(t_without.abs());
+                removed = removed.max(t_with.abs());
             }
         }
-        assert!(equal_on > 0.0 && unequal > 100, "{equal_on} {unequal}");
-        assert_eq!(equal_off, 0.0);
+        assert!(dropped > 0.0 && kept > 100, "{dropped} {kept}");
+        assert_eq!(removed, 0.0);
+    }
+
+    /// With `mass_flux_equal_masses` off, particles of one mass exchange no flux, and particles
+    /// of two masses the same as with it on, to the bit.
+    #[test]
+    fn the_flux_between_equal_masses_is_an_option() {
+        let on = SchemeParams::default();
+        let off = SchemeParams {
+            mass_flux_equal_masses: false,
+            ..on
+        };
+        check_mass_option(on, off, false, |sh| {
+            sh.dissipation.and_then(|d| d.flux).unwrap_or(0.0)
+        });
+    }
+
+    /// With `conduction_across_mass_jumps` off, particles of two masses exchange no heat by
+    /// conduction (of either signal, gated or not), and particles of one mass the same as with
+    /// it on (no viscosity, so the heat is the conduction's alone).
+    #[test]
+    fn conduction_across_mass_jumps_is_an_option() {
+        let heat =
+            |sh: &Shares<f64, DVec2>| sh.dissipation.and_then(|d| d.heat).map_or(0.0, |h| h.0);
+        let base = SchemeParams {
+            alpha_v: 0.0,
+            beta_v: 0.0,
+            alpha_e: 0.5,
+            beta_e: 1.0,
+            ..SchemeParams::default()
+        };
+        for on in [
+            base,
+            SchemeParams {
+                conductivity_signal: ConductivitySignal::Pressure,
+                ..base
+            },
+            // The robust preset with the gated pressure-signal conduction (docs/shocks.md).
+            SchemeParams {
+                alpha_e: 0.3,
+                conductivity_signal: ConductivitySignal::Pressure,
+                conduction_switch: true,
+                ..crate::sph::params::Preset::Robust.params()
+            },
+        ] {
+            let on = SchemeParams {
+                alpha_v: 0.0,
+                beta_v: 0.0,
+                conduction_across_mass_jumps: true,
+                ..on
+            };
+            let off = SchemeParams {
+                conduction_across_mass_jumps: false,
+                ..on
+            };
+            check_mass_option(on, off, true, heat);
+        }
     }
 }

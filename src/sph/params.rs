@@ -100,7 +100,9 @@ impl Preset {
                 // No conduction: with the shock switch, alpha_e 0.5 / beta_e 1 (the study's 1D
                 // figure, which #16 measured without the switch) cost the air-air ladder its
                 // order (0.57 from 400 to 1600) and Leblanc its bound, and beta_e 1 alone cost
-                // the chamber's e along +x (4.34e-2 against 4.08e-2): docs/shocks.md.
+                // the chamber's e along +x (4.34e-2 against 4.08e-2). Pressure-signal conduction
+                // at 0.3, gated by the switch and kept between equal masses, meets Sedov at 50
+                // and 100 but costs the chamber at 100 10 % in e: docs/shocks.md.
                 alpha_e: 0.0,
                 beta_e: 0.0,
                 mass_flux_between_phases: false,
@@ -151,6 +153,8 @@ pub struct SchemeParams {
     /// Let the mass flux act between particles of equal mass (off: only across a jump of the
     /// particle mass, which with equal volumes is a contact).
     pub mass_flux_equal_masses: bool,
+    /// Let conduction act across a jump of the particle mass (off: only between equal masses).
+    pub conduction_across_mass_jumps: bool,
     pub conduction_between_phases: bool,
     pub impedance_mean: bool,
     pub viscous_heat_by_mass: bool,
@@ -188,6 +192,7 @@ impl Default for SchemeParams {
             start_pressure_exact: false,
             mass_flux_between_phases: true,
             mass_flux_equal_masses: true,
+            conduction_across_mass_jumps: true,
             conduction_between_phases: true,
             impedance_mean: false,
             viscous_heat_by_mass: false,
@@ -376,6 +381,11 @@ pub const FIELDS: &[Field] = &[
         mass_flux_equal_masses,
         "flux-at-mass-jumps",
         "Let the mass flux act between particles of equal mass (the scheme as written). Off, it acts only across a jump of the particle mass (with equal volumes, a contact): between equal masses it changes n without moving a particle, so n drifts from the particles' spacing at a shock (3.6 % in Toro's test 3) and the error does not shrink with resolution."
+    ),
+    switch!(
+        conduction_across_mass_jumps,
+        "cond-equal-masses",
+        "Let the conductivity act across a jump of the particle mass (the scheme as written). Off, it acts only between particles of equal mass: across a contact of two densities (unequal masses with equal volumes) heat flows from the light side and moves the contact; between equal masses it smooths a blast's core and a contact of one density's start-up."
     ),
     switch!(
         conduction_between_phases,

@@ -345,15 +345,9 @@ impl PairKernel {
             dissipation = Some(self.dissipation(i, j, pair, same));
         }
         if self.cond_pressure {
-            let (mut q_i, mut q_j) = self.pressure_conduction(i, j, dx, (g_i, g_j));
             // Within a phase only, where conduction between phases is off.
-            if let (false, Some(same)) = (self.cond_across, same) {
-                (q_i, q_j) = (q_i.masked(same), q_j.masked(same));
-            }
-            if !self.cond_across_masses {
-                let jump = mass_jump(i, j);
-                (q_i, q_j) = (L::select(jump, c(0.0), q_i), L::select(jump, c(0.0), q_j));
-            }
+            let on = same.filter(|_| !self.cond_across);
+            let (q_i, q_j) = self.pressure_conduction(i, j, dx, (g_i, g_j), on);
             let d = dissipation.get_or_insert(Dissipation {
                 flux: None,
                 visc: None,
@@ -373,8 +367,8 @@ impl PairKernel {
     }
 
     /// The conduction with the pressure-jump signal `alpha_e sqrt(|P_i - P_j| / rhobar)`
-    /// (Price 2008), on every pair: `i`'s and `j`'s shares of eq. 7. `g` is `F / r` at both
-    /// smoothing lengths.
+    /// (Price 2008), on every pair (where `on` holds, if given): `i`'s and `j`'s shares of eq.
+    /// 7. `g` is `F / r` at both smoothing lengths.
     #[inline(always)]
     fn pressure_conduction<L: Lane, P: Point<L>>(
         &self,
@@ -382,19 +376,50 @@ impl PairKernel {
         j: &impl Side<L, P>,
         dx: P,
         (g_i, g_j): (L, L),
+        on: Option<L::Mask>,
     ) -> (L, L) {
         use Field::*;
         let c = L::splat;
         let fbar = signal::mean(g_i, g_j) * dx.dot(dx).sqrt();
         let rhobar = signal::mean(i.get(Rho), j.get(Rho));
-        let mut vs = c(self.p.alpha_e) * signal::pressure_signal(i.get(P), j.get(P), rhobar);
-        if self.cond_switch {
-            vs = vs * signal::mean(i.get(Alpha), j.get(Alpha));
-        }
+        let vs = c(self.p.alpha_e) * signal::pressure_signal(i.get(P), j.get(P), rhobar);
+        let mut vs = self.switched(i, j, vs);
         if let Some((f_0, scale)) = self.cond_jump {
             vs = vs * signal::jump_weight(i.get(P), j.get(P), c(f_0), c(scale));
         }
-        let factor = conductivity::pair_factor(vs, i.get(E), j.get(E), rhobar, fbar);
+        self.conduction(i, j, vs, (rhobar, fbar), on)
+    }
+
+    /// A conduction signal times the pair's mean switch factor where `conduction_switch` gates
+    /// it (both signals).
+    #[inline(always)]
+    fn switched<L: Lane, P: Point<L>>(&self, i: &impl Side<L, P>, j: &impl Side<L, P>, vs: L) -> L {
+        if self.cond_switch {
+            vs * signal::mean(i.get(Field::Alpha), j.get(Field::Alpha))
+        } else {
+            vs
+        }
+    }
+
+    /// Eq. 7's shares of a pair with signal `vs` (gated already), where `on` holds (if given),
+    /// and none across a mass jump where `conduction_across_mass_jumps` is off: both signals'.
+    #[inline(always)]
+    fn conduction<L: Lane, P: Point<L>>(
+        &self,
+        i: &impl Side<L, P>,
+        j: &impl Side<L, P>,
+        vs: L,
+        (rhobar, fbar): (L, L),
+        on: Option<L::Mask>,
+    ) -> (L, L) {
+        use Field::*;
+        let mut factor = conductivity::pair_factor(vs, i.get(E), j.get(E), rhobar, fbar);
+        if let Some(on) = on {
+            factor = factor.masked(on);
+        }
+        if !self.cond_across_masses {
+            factor = L::select(mass_jump(i, j), L::splat(0.0), factor);
+        }
         conductivity::pair_shares(i.get(M), j.get(M), factor)
     }
 
@@ -530,16 +555,8 @@ impl PairKernel {
             let on = within(self.cond_across);
             if self.cond_on && !(self.cond_pressure && pr.beta_e == 0.0) && L::any(on) {
                 let alpha_e = if self.cond_pressure { 0.0 } else { pr.alpha_e };
-                let mut vs = signal::vsig(c(alpha_e), c(pr.beta_e), cbar, w);
-                if self.cond_switch {
-                    vs = vs * signal::mean(i.get(Alpha), j.get(Alpha));
-                }
-                let mut factor =
-                    conductivity::pair_factor(vs, i.get(E), j.get(E), rhobar, fbar).masked(on);
-                if !self.cond_across_masses {
-                    factor = L::select(mass_jump(i, j), c(0.0), factor);
-                }
-                let (k_i, k_j) = conductivity::pair_shares(m_i, m_j, factor);
+                let vs = self.switched(i, j, signal::vsig(c(alpha_e), c(pr.beta_e), cbar, w));
+                let (k_i, k_j) = self.conduction(i, j, vs, (rhobar, fbar), Some(on));
                 (heat_i, heat_j) = (heat_i + k_i, heat_j + k_j);
             }
             heat = Some((heat_i, heat_j));

@@ -550,14 +550,15 @@ impl<V: Vector> Simulation<V> {
                 .map(|(c, (&m, &n))| m || (n && grid.occupied(c))),
         );
         self.grid.spread_marks(halo);
-        let (grid, act) = (&self.grid, &*act);
+        let grid = &self.grid;
         let (mobile, near, halo) = (&*mobile, &*near, &*halo);
         let task = |s: usize, roles: &mut [u8]| {
             let mut active = 0;
             for (k, r) in roles.iter_mut().enumerate() {
                 let i = s + k;
                 let c = grid.cell_of(i);
-                let is_mobile = !boundary[i] && mobile[c] && (!skip || act[c]);
+                // `mobile` holds the activity already (all fluid cells with skipping off).
+                let is_mobile = !boundary[i] && mobile[c];
                 active += usize::from(is_mobile);
                 *r = if is_mobile {
                     role::FLUID
@@ -580,7 +581,7 @@ impl<V: Vector> Simulation<V> {
             &task,
             &|a, b| a + b,
         );
-        self.active = if skip { active } else { self.fluid };
+        self.active = active;
     }
 
     pub(super) fn blow_up(&self, i: usize, what: String) -> BlowUp {

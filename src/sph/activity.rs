@@ -9,7 +9,7 @@
 //!    phases meet, or a particle moves: a contact of two uniform states disturbs the cells on
 //!    both sides;
 //! 2. the active set is every particle within two supports of a disturbed cell, as the cells'
-//!    own reaches tell it (`CellGrid::near_cells_marked`: the support of the largest `h` of
+//!    own reaches tell it (`CellGrid::spread_marks`, twice: the support of the largest `h` of
 //!    either cell, so a rarefied core's large `h` does not dilate the set elsewhere): no
 //!    particle outside it has a pair with one whose state differs from its own, nor with one
 //!    that moves, nor with one whose `Omega` a disturbed particle's pairs change (a rate

@@ -26,8 +26,7 @@ pub struct CellGrid {
     order: Vec<u32>,
     cell_of: Vec<u32>,
     cursor: Vec<u32>,
-    /// Scratch of `near_marked`, one flag per cell.
-    cell_mark: Vec<bool>,
+    /// Scratch of `spread_marks`, one flag per cell.
     cell_mark2: Vec<bool>,
     /// Scratch of `near_cells`.
     counts: Vec<i32>,
@@ -303,17 +302,6 @@ impl CellGrid {
         }
     }
 
-    /// `out[i]`: whether particle `i` has a particle `j` with `marked(j)` within the support
-    /// of either, as the cells tell it: within `own_reach` of the cell of `i` or of `j`
-    /// (`near_cells`), a superset of the pairs inside `R max(h_i, h_j)`. The particles must
-    /// be in cell order (`is_sorted`).
-    pub fn near_marked(&mut self, marked: impl Fn(usize) -> bool + Sync, out: &mut Vec<bool>) {
-        let mut cell = std::mem::take(&mut self.cell_mark);
-        self.cells_any(marked, &mut cell);
-        self.near_cells_marked(&cell, out);
-        self.cell_mark = cell;
-    }
-
     /// `out[c]`: whether a particle `j` of cell `c` has `marked(j)`. The particles must be in
     /// cell order (`is_sorted`).
     pub fn cells_any(&self, marked: impl Fn(usize) -> bool + Sync, out: &mut Vec<bool>) {
@@ -348,25 +336,12 @@ impl CellGrid {
         near
     }
 
-    /// The cells near a marked one (`marked[c]`, one flag a cell; as `near_cells_marked`
-    /// tells it) into `marked`.
+    /// The cells near a marked one (`marked[c]`, one flag a cell) into `marked`: within
+    /// `own_reach` of the cell or of the marked one (`near_cells`), so a particle with a pair
+    /// inside `R max(h_i, h_j)` with a particle of a marked cell is in a marked cell after.
     pub fn spread_marks(&mut self, marked: &mut Vec<bool>) {
         let mut near = self.near_cells_of(marked);
         std::mem::swap(marked, &mut near);
-        self.cell_mark2 = near;
-    }
-
-    /// `out[i]`: whether particle `i` is near a marked cell (`marked[c]`, one flag a cell),
-    /// as `near_marked` tells it of the particles of the marked cells.
-    pub fn near_cells_marked(&mut self, marked: &[bool], out: &mut Vec<bool>) {
-        let near = self.near_cells_of(marked);
-        out.clear();
-        let of = |&c: &u32| near[c as usize];
-        if self.cell_of.len() >= PAR_CELLS {
-            out.par_extend(self.cell_of.par_iter().map(of));
-        } else {
-            out.extend(self.cell_of.iter().map(of));
-        }
         self.cell_mark2 = near;
     }
 
@@ -669,10 +644,14 @@ mod tests {
         // Every particle with a pair inside the support with a marked one is near it.
         let marked = |j: usize| j % 97 == 3;
         let mut near = Vec::new();
-        g.near_marked(marked, &mut near);
+        g.cells_any(marked, &mut near);
+        g.spread_marks(&mut near);
         for i in 0..x.len() {
             if (0..x.len()).any(|j| marked(j) && inside(i, j)) {
-                assert!(near[i], "particle {i} has a pair with a marked one");
+                assert!(
+                    near[g.cell_of(i)],
+                    "particle {i} has a pair with a marked one"
+                );
             }
         }
     }

@@ -563,9 +563,13 @@ impl SchemeParams {
     pub fn conductivity_on(&self) -> bool {
         self.alpha_e != 0.0 || self.beta_e != 0.0
     }
-    /// The shock switch acts (it scales an `alpha` that is not zero).
+    /// The shock switch acts: it scales an `alpha` that is not zero, or gates a conduction
+    /// that is on (`conduction_switch`).
     pub fn switch_on(&self) -> bool {
-        self.shock_switch && (self.alpha_rho != 0.0 || self.alpha_v != 0.0)
+        self.shock_switch
+            && (self.alpha_rho != 0.0
+                || self.alpha_v != 0.0
+                || (self.conduction_switch && self.conductivity_on()))
     }
 
     /// A short label for titles and recording names: the preset, every coefficient, then the
@@ -786,6 +790,42 @@ mod tests {
                 format!("{:?}", m.label())
             );
         }
+    }
+
+    /// The switch runs where it scales something: an alpha of the flux or the viscosity, or
+    /// a gated conduction with both of those off.
+    #[test]
+    fn the_switch_runs_where_it_gates_anything() {
+        let off = SchemeParams {
+            shock_switch: true,
+            alpha_rho: 0.0,
+            alpha_v: 0.0,
+            alpha_e: 0.5,
+            ..SchemeParams::default()
+        };
+        assert!(!off.switch_on());
+        assert!(
+            SchemeParams {
+                conduction_switch: true,
+                ..off
+            }
+            .switch_on()
+        );
+        assert!(
+            !SchemeParams {
+                conduction_switch: true,
+                alpha_e: 0.0,
+                ..off
+            }
+            .switch_on()
+        );
+        assert!(
+            SchemeParams {
+                alpha_v: 1.0,
+                ..off
+            }
+            .switch_on()
+        );
     }
 
     #[test]

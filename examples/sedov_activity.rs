@@ -1,9 +1,12 @@
 //! How much of the Sedov blast any skipping of quiet particles must still compute (issue 18):
 //! the case run twice side by side, every particle computed and with `skip_quiet`; after each
 //! step, the fraction of the fluid whose state differs from the ambient one by more than `TOL`
-//! (relative in `n` and `e`; `|v| > TOL c`), the fraction inside the exact shock radius R(t),
-//! and the active fraction of the skipping run. The means over the steps bound the speed-up of
-//! skipping: a run must compute at least the disturbed particles.
+//! (relative in `n` and `e`; `|v| > TOL c`), the fraction within one and within two supports
+//! (`cutoff max(h_i, h_j)`) of a disturbed particle, the fraction inside the exact shock radius
+//! R(t), and the active fraction of the skipping run. The means over the steps bound the
+//! speed-up of skipping: a run must compute at least the disturbed particles and those with a
+//! pair with one (their sums differ), and an exact one also those with a pair with the latter
+//! (their rates take the partners' `Omega`): the particle-granular margin of two supports.
 //!
 //! `cargo run --release --example sedov_activity -- 100 1e-12` (per unit length, TOL).
 
@@ -40,8 +43,10 @@ fn main() {
     // The case's blast: gamma 1.4, cylindrical (j = 2), rho0 = 1, E = 1.
     let blast = sphview::sedov::Sedov::new(1.4, 2, 1.0, 1.0).expect("the case's blast");
     let nf = fluid.len() as f64;
+    let cutoff = case.kernel.cutoff;
     let (mut disturbed, mut inside, mut active, mut steps) = (0.0, 0.0, 0.0, 0.0);
-    println!("step,t,disturbed,inside_r,active");
+    let (mut near1, mut near2) = (0.0, 0.0);
+    println!("step,t,disturbed,within_one_support,within_two_supports,inside_r,active");
     while !sims[0].finished() {
         for s in &mut sims {
             if let Err(b) = s.step() {
@@ -52,6 +57,7 @@ fn main() {
         let s = sims[0].snapshot();
         let r = blast.shock_radius(s.t);
         let (mut d, mut k) = (0usize, 0usize);
+        let mut hit = vec![false; s.x.len()];
         for &i in &fluid {
             let speed = (s.u[i].powi(2) + s.v[i].powi(2)).sqrt();
             if speed > tol * c0
@@ -59,20 +65,26 @@ fn main() {
                 || (s.e[i] / e0 - 1.0).abs() > tol
             {
                 d += 1;
+                hit[i] = true;
             }
             if (s.x[i].powi(2) + s.y[i].powi(2)).sqrt() < r {
                 k += 1;
             }
         }
+        let one = dilate(&s, &hit, cutoff);
+        let two = dilate(&s, &one, cutoff);
+        let count = |m: &[bool]| fluid.iter().filter(|&&i| m[i]).count() as f64 / nf;
+        let (f1, f2) = (count(&one), count(&two));
         let a = sims[1].active() as f64 / sims[1].fluid() as f64;
         println!(
-            "{},{},{},{},{}",
+            "{},{},{},{f1},{f2},{},{}",
             s.step,
             s.t,
             d as f64 / nf,
             k as f64 / nf,
             a
         );
+        (near1, near2) = (near1 + f1, near2 + f2);
         (disturbed, inside, active, steps) = (
             disturbed + d as f64 / nf,
             inside + k as f64 / nf,
@@ -82,9 +94,50 @@ fn main() {
     }
     eprintln!(
         "Sedov at {per_unit} per unit, TOL {tol:e}, {steps} steps; mean fractions of the fluid: \
-         disturbed {:.3}, inside R(t) {:.3}, active with skipping {:.3}",
+         disturbed {:.3}, within one support of them {:.3}, within two {:.3}, inside R(t) {:.3}, \
+         active with skipping {:.3}",
         disturbed / steps,
+        near1 / steps,
+        near2 / steps,
         inside / steps,
         active / steps
     );
+}
+
+/// The marks spread to every particle with a pair with a marked one: `|x_i - x_j| <
+/// cutoff max(h_i, h_j)` (binned in cells of the largest support).
+fn dilate(s: &sphview::sph::Snapshot, marked: &[bool], cutoff: f64) -> Vec<bool> {
+    let h_max = s.h.iter().copied().fold(0.0, f64::max);
+    let size = cutoff * h_max;
+    let (x0, y0) = (
+        s.x.iter().copied().fold(f64::INFINITY, f64::min),
+        s.y.iter().copied().fold(f64::INFINITY, f64::min),
+    );
+    let cell = |i: usize| {
+        (
+            ((s.x[i] - x0) / size) as i64,
+            ((s.y[i] - y0) / size) as i64,
+        )
+    };
+    let mut bins: std::collections::HashMap<(i64, i64), Vec<usize>> = Default::default();
+    for (j, _) in marked.iter().enumerate().filter(|(_, m)| **m) {
+        bins.entry(cell(j)).or_default().push(j);
+    }
+    (0..s.x.len())
+        .map(|i| {
+            let (cx, cy) = cell(i);
+            marked[i]
+                || (-1..=1).any(|ox| {
+                    (-1..=1).any(|oy| {
+                        bins.get(&(cx + ox, cy + oy)).is_some_and(|js| {
+                            js.iter().any(|&j| {
+                                let r2 = (s.x[i] - s.x[j]).powi(2) + (s.y[i] - s.y[j]).powi(2);
+                                let reach = cutoff * s.h[i].max(s.h[j]);
+                                r2 < reach * reach
+                            })
+                        })
+                    })
+                })
+        })
+        .collect()
 }

@@ -35,7 +35,8 @@
 
 use super::dim::Vector;
 use super::eos::StiffenedGas;
-use super::neighbours::CellGrid;
+use super::neighbours::{BlockCache, CellGrid};
+use super::role;
 
 /// Relative spread of `n`, `e` and `m` below which a cell and its neighbours are uniform.
 pub const TOL: f64 = 1e-12;
@@ -93,6 +94,8 @@ pub(super) struct State<'a, V> {
     pub(super) m: &'a [f64],
     pub(super) phase: &'a [u8],
     pub(super) phases: &'a [(String, StiffenedGas)],
+    /// `Simulation::still` after the cell sort.
+    pub(super) still: &'a [u8],
 }
 
 impl<V: Vector> State<'_, V> {
@@ -118,19 +121,21 @@ impl<V: Vector> State<'_, V> {
 }
 
 /// `active[c]`: whether the particles of cell `c` are within two supports of a disturbed cell
-/// (see the module notes); `cells` and `tmp` are scratch. The particles must be in the grid's
+/// (see the module notes). `cache` holds the cells' states of the last call; it must be
+/// invalidated whenever an evaluation runs without this call (the `still` bits then do not
+/// say that a particle is as it was at the last one). The particles must be in the grid's
 /// cell order.
 pub(super) fn mark<V: Vector>(
     grid: &mut CellGrid,
     state: &State<'_, V>,
-    (cells, tmp): (&mut Vec<CellState>, &mut Vec<CellState>),
+    cache: &mut BlockCache<CellState>,
     active: &mut Vec<bool>,
 ) {
     grid.test_blocks(
-        |j| state.of(j),
+        (|j| state.of(j), |j| role::unchanged(state.still[j])),
         (CellState::NONE, CellState::merge),
         |c| !c.uniform(),
-        (cells, tmp),
+        cache,
         active,
     );
     // Two supports: the particles next to a disturbed one, then those next to them, whose

@@ -44,6 +44,36 @@ pub struct CellGrid {
     last: (f64, f64),
 }
 
+/// What `CellGrid::test_blocks` keeps from one call to the next: each cell's fold and its
+/// block's test, for the grid's geometry and cell ranges of that call.
+#[derive(Debug, Clone)]
+pub struct BlockCache<T> {
+    key: Option<([usize; 2], [f64; 2], f64)>,
+    start: Vec<u32>,
+    own: Vec<T>,
+    changed: Vec<bool>,
+    tested: Vec<bool>,
+}
+
+impl<T> Default for BlockCache<T> {
+    fn default() -> Self {
+        BlockCache {
+            key: None,
+            start: Vec::new(),
+            own: Vec::new(),
+            changed: Vec::new(),
+            tested: Vec::new(),
+        }
+    }
+}
+
+impl<T> BlockCache<T> {
+    /// Forget the last call: the next folds every cell.
+    pub fn invalidate(&mut self) {
+        self.key = None;
+    }
+}
+
 impl CellGrid {
     /// The reach of a cell whose particles have the typical `h` (cells of half its support).
     const REACH: usize = 2;
@@ -347,15 +377,19 @@ impl CellGrid {
 
     /// `out[c]`: `test` of `of(j)` folded with `merge` over the particles `j` of cell `c` and
     /// its adjacent cells (from `none`; `merge` must not depend on the order, as min and max
-    /// do not). Each cell's own fold, then, separably, the fold of three along each row into
-    /// `tmp` and of three of those across the rows, tested as it is taken. The particles must
-    /// be in cell order (`is_sorted`).
+    /// do not). `kept(j)`: particle `j` has the index and the `of(j)` it had at the last call
+    /// with this `cache` (the caller's promise; the cache must be `invalidate`d whenever that
+    /// cannot be said of the particles it holds). A cell whose range of particles and
+    /// geometry are those of the last call, all of them kept, keeps its fold; a block of
+    /// such cells keeps its test, and only the blocks around a changed cell are folded again,
+    /// so quiet particles are not read at all. The particles must be in cell order
+    /// (`is_sorted`).
     pub fn test_blocks<T: Copy + Send + Sync>(
         &self,
-        of: impl Fn(usize) -> T + Sync,
+        (of, kept): (impl Fn(usize) -> T + Sync, impl Fn(usize) -> bool + Sync),
         (none, merge): (T, impl Fn(T, T) -> T + Copy + Sync),
         test: impl Fn(T) -> bool + Sync,
-        (own, tmp): (&mut Vec<T>, &mut Vec<T>),
+        cache: &mut BlockCache<T>,
         out: &mut Vec<bool>,
     ) {
         debug_assert!(self.is_sorted());
@@ -363,50 +397,61 @@ impl CellGrid {
         let ncell = d0 * d1;
         let par = ncell >= PAR_CELLS;
         let start = &self.cell_start;
-        let cell = |c: usize| {
-            (start[c] as usize..start[c + 1] as usize).fold(none, |m, j| merge(m, of(j)))
-        };
-        own.clear();
-        if par {
-            own.par_extend((0..ncell).into_par_iter().map(cell));
-        } else {
-            own.extend((0..ncell).map(cell));
+        let key = (self.dims, self.origin, self.inv_size);
+        let valid = cache.key == Some(key) && cache.own.len() == ncell;
+        if !valid {
+            cache.own.clear();
+            cache.own.resize(ncell, none);
+            cache.start.clear();
         }
-        // Along each row: a cell and its neighbours on either side.
-        tmp.clear();
-        tmp.resize(ncell, none);
-        let src = &*own;
-        let along = |y: usize, row: &mut [T]| {
-            let s = &src[y * d0..(y + 1) * d0];
-            for (x, o) in row.iter_mut().enumerate() {
-                let mut m = s[x];
-                if x > 0 {
-                    m = merge(m, s[x - 1]);
-                }
-                if x + 1 < d0 {
-                    m = merge(m, s[x + 1]);
-                }
-                *o = m;
+        cache.changed.resize(ncell, true);
+        let BlockCache {
+            start: before,
+            own,
+            changed,
+            ..
+        } = &mut *cache;
+        let refold = |c: usize, (own, changed): (&mut T, &mut bool)| {
+            let (s, e) = (start[c] as usize, start[c + 1] as usize);
+            *changed = !valid
+                || before[c] != start[c]
+                || before[c + 1] != start[c + 1]
+                || !(s..e).all(&kept);
+            if *changed {
+                *own = (s..e).fold(none, |m, j| merge(m, of(j)));
             }
         };
-        each_row(tmp, d0, par, along);
-        // Across the rows, tested.
+        if par {
+            own.par_iter_mut()
+                .zip(changed.par_iter_mut())
+                .enumerate()
+                .for_each(|(c, p)| refold(c, p));
+        } else {
+            own.iter_mut()
+                .zip(changed.iter_mut())
+                .enumerate()
+                .for_each(|(c, p)| refold(c, p));
+        }
+        // The blocks: kept where none of its cells changed, else folded and tested.
         out.clear();
         out.resize(ncell, false);
-        let rows = &*tmp;
-        let across = |y: usize, row: &mut [bool]| {
+        let (own, changed, tested) = (&cache.own, &cache.changed, &cache.tested);
+        let block = |y: usize, row: &mut [bool]| {
+            let (y0, y1) = (y.saturating_sub(1), (y + 1).min(d1 - 1));
             for (x, o) in row.iter_mut().enumerate() {
-                let mut m = rows[y * d0 + x];
-                if y > 0 {
-                    m = merge(m, rows[(y - 1) * d0 + x]);
-                }
-                if y + 1 < d1 {
-                    m = merge(m, rows[(y + 1) * d0 + x]);
-                }
-                *o = test(m);
+                let (x0, x1) = (x.saturating_sub(1), (x + 1).min(d0 - 1));
+                let cells = || (y0..=y1).flat_map(|q| (x0..=x1).map(move |p| q * d0 + p));
+                *o = if valid && !cells().any(|c| changed[c]) {
+                    tested[y * d0 + x]
+                } else {
+                    test(cells().fold(none, |m, c| merge(m, own[c])))
+                };
             }
         };
-        each_row(out, d0, par, across);
+        each_row(out, d0, par, block);
+        cache.tested.clone_from(out);
+        cache.start.clone_from(start);
+        cache.key = Some(key);
     }
 
     /// The cell of particle `i`.
@@ -682,6 +727,85 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// `test_blocks` with its cache: the blocks around changed particles are tested again,
+    /// the rest keep their test, and the result is that of a fresh call (and of brute force);
+    /// a particle said to be kept whose value changed is not read again (so the cache is
+    /// what answers, and the caller's promise matters).
+    #[test]
+    fn test_blocks_keeps_the_blocks_of_kept_particles() {
+        let dx = 0.05;
+        let mut s = 5;
+        let mut x = Vec::new();
+        for i in 0..120 {
+            for j in 0..130 {
+                x.push(DVec2::new(i as f64 * dx, j as f64 * dx));
+            }
+        }
+        let h = vec![1.2 * dx; x.len()];
+        let mut g = CellGrid::default();
+        g.build(&x, &h, 3.0, Extent::of(&x, &h));
+        // In cell order, as the simulation keeps them.
+        let x: Vec<DVec2> = g.order.iter().map(|&j| x[j as usize]).collect();
+        g.build(&x, &h, 3.0, Extent::of(&x, &h));
+        assert!(g.is_sorted());
+        assert!(g.dims[0] * g.dims[1] >= PAR_CELLS, "{:?}", g.dims);
+        // Values in cell order; a block is "disturbed" when its values are not all equal.
+        let mut value: Vec<i64> = vec![0; x.len()];
+        let merge = |a: (i64, i64), b: (i64, i64)| (a.0.min(b.0), a.1.max(b.1));
+        let none = (i64::MAX, i64::MIN);
+        let test = |m: (i64, i64)| m.0 < m.1;
+        let run = |value: &[i64], kept: &(dyn Fn(usize) -> bool + Sync), cache: &mut BlockCache<_>| {
+            let mut out = Vec::new();
+            g.test_blocks(
+                (|j| (value[j], value[j]), kept),
+                (none, merge),
+                test,
+                cache,
+                &mut out,
+            );
+            out
+        };
+        let brute = |value: &[i64]| -> Vec<bool> {
+            let [d0, d1] = g.dims;
+            (0..d0 * d1)
+                .map(|c| {
+                    let (cx, cy) = (c % d0, c / d0);
+                    let vals = (0..x.len()).filter(|&j| {
+                        let k = g.cell_of(j);
+                        (k % d0).abs_diff(cx) <= 1 && (k / d0).abs_diff(cy) <= 1
+                    });
+                    test(vals.fold(none, |m, j| merge(m, (value[j], value[j]))))
+                })
+                .collect()
+        };
+        let mut cache = BlockCache::default();
+        let first = run(&value, &|_| true, &mut cache);
+        assert!(first.iter().all(|&d| !d), "a fresh cache reads every particle");
+        for round in 0..4 {
+            // Change a few particles, some by the same value (still kept: equal state).
+            let changed: Vec<usize> = (0..12)
+                .map(|_| (lcg(&mut s) * x.len() as f64) as usize % x.len())
+                .collect();
+            for &j in &changed {
+                value[j] += 1 + round;
+            }
+            let kept = |j: usize| !changed.contains(&j);
+            let got = run(&value, &kept, &mut cache);
+            let mut fresh = BlockCache::default();
+            assert!(got == run(&value, &|_| true, &mut fresh), "round {round}");
+            assert!(got == brute(&value), "round {round}");
+            assert!(got.iter().any(|&d| d));
+        }
+        // A change the caller hides is not seen until the cache is invalidated.
+        let before = run(&value, &|_| true, &mut cache);
+        let j = x.len() / 2 + 35;
+        value[j] += 100;
+        assert!(run(&value, &|_| true, &mut cache) == before);
+        cache.invalidate();
+        assert!(run(&value, &|_| true, &mut cache) == brute(&value));
+        assert!(brute(&value) != before);
     }
 
     /// `near_cells` marks the cells within either cell's reach of a marked one, in 1D and 2D.

@@ -37,6 +37,16 @@ pub const MOVED: u8 = 0x80;
 /// none): `pack` and the sweep pass it by, keeping only its share of the step's bound.
 pub const FROZEN: u8 = 0x40;
 
+/// Whether a particle with the `still` bits `s` (after the cell sort) is in its place and has
+/// the state it had at the last evaluation: held in the last two evaluations closing a step,
+/// its rates were zero in both, so the closing kick of the one before, the first kick of this
+/// step (or none, `kick_and_drift`) and the closing kick of the last left its values as they
+/// were when the last evaluation read them (a `-0.0` may have turned `+0.0`, an equal value).
+#[inline(always)]
+pub fn unchanged(s: u8) -> bool {
+    s & HELD_COUNT >= 2 && s & MOVED == 0
+}
+
 /// Whether a particle of role `role`, with the `still` bits `prev` of the last evaluation and
 /// the sort, is frozen in this one; and its new `still` bits (counting only when the
 /// evaluation closes a step).

@@ -10,7 +10,7 @@ use super::bands;
 use super::dim::Vector;
 use super::eos::StiffenedGas;
 use super::kernel::{AtH, Gaussian};
-use super::neighbours::{CellGrid, Extent};
+use super::neighbours::{BlockCache, CellGrid, Extent};
 use super::pairs::{Acc, Packed};
 use super::params::SchemeParams;
 use super::rates::Post;
@@ -150,8 +150,8 @@ pub struct Simulation<V: Vector> {
     /// holds a mobile particle (an active fluid one), one is near it, one of those or a
     /// mobile one is near it (`assign_roles`).
     pub(super) cell_roles: [Vec<bool>; 4],
-    /// Scratch of `activity::mark`.
-    pub(super) cells: (Vec<CellState>, Vec<CellState>),
+    /// The cells' states of the last `activity::mark`.
+    pub(super) cells: BlockCache<CellState>,
     pub(super) bounds: Vec<usize>,
     pub(super) omega: Vec<f64>,
     pub(super) n_sum: Vec<f64>,
@@ -519,6 +519,10 @@ impl<V: Vector> Simulation<V> {
     pub(super) fn assign_roles(&mut self, step: bool) {
         let (np, par) = (self.boundary.len(), self.par());
         let skip = self.params.skip_quiet;
+        if !skip {
+            // The next marking cannot take the `still` bits for "as at the last one".
+            self.cells.invalidate();
+        }
         let boundary = &self.boundary;
         self.role.resize(np, role::FLUID);
         let walls = if par {
@@ -541,9 +545,9 @@ impl<V: Vector> Simulation<V> {
                 m: &self.m,
                 phase: &self.phase,
                 phases: &self.setup.phases,
+                still: &self.still,
             };
-            let (c, t) = &mut self.cells;
-            activity::mark(&mut self.grid, &state, (c, t), act);
+            activity::mark(&mut self.grid, &state, &mut self.cells, act);
         }
         // The cells with a mobile particle: a fluid one, in an active cell.
         self.grid.cells_any(|j| !boundary[j], mobile);

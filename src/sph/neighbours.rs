@@ -52,6 +52,8 @@ pub struct BlockCache<T> {
     start: Vec<u32>,
     own: Vec<T>,
     changed: Vec<bool>,
+    /// Scratch: a changed cell in the row's three.
+    near: Vec<bool>,
     tested: Vec<bool>,
 }
 
@@ -62,6 +64,7 @@ impl<T> Default for BlockCache<T> {
             start: Vec::new(),
             own: Vec::new(),
             changed: Vec::new(),
+            near: Vec::new(),
             tested: Vec::new(),
         }
     }
@@ -432,19 +435,35 @@ impl CellGrid {
                 .enumerate()
                 .for_each(|(c, p)| refold(c, p));
         }
+        // Whether a block holds a changed cell, separably: along each row, then across.
+        let ch = &cache.changed;
+        cache.near.resize(ncell, true);
+        each_row(&mut cache.near, d0, par, |y, row: &mut [bool]| {
+            let c = &ch[y * d0..(y + 1) * d0];
+            for (x, o) in row.iter_mut().enumerate() {
+                *o = c[x] | (x > 0 && c[x - 1]) | (x + 1 < d0 && c[x + 1]);
+            }
+        });
         // The blocks: kept where none of its cells changed, else folded and tested.
         out.clear();
         out.resize(ncell, false);
-        let (own, changed, tested) = (&cache.own, &cache.changed, &cache.tested);
+        let (own, near, tested) = (&cache.own, &cache.near, &cache.tested);
         let block = |y: usize, row: &mut [bool]| {
             let (y0, y1) = (y.saturating_sub(1), (y + 1).min(d1 - 1));
             for (x, o) in row.iter_mut().enumerate() {
-                let (x0, x1) = (x.saturating_sub(1), (x + 1).min(d0 - 1));
-                let cells = || (y0..=y1).flat_map(|q| (x0..=x1).map(move |p| q * d0 + p));
-                *o = if valid && !cells().any(|c| changed[c]) {
-                    tested[y * d0 + x]
+                let c = y * d0 + x;
+                let changed = near[c] | (y > 0 && near[c - d0]) | (y + 1 < d1 && near[c + d0]);
+                *o = if valid && !changed {
+                    tested[c]
                 } else {
-                    test(cells().fold(none, |m, c| merge(m, own[c])))
+                    let (x0, x1) = (x.saturating_sub(1), (x + 1).min(d0 - 1));
+                    let mut m = none;
+                    for q in y0..=y1 {
+                        for p in x0..=x1 {
+                            m = merge(m, own[q * d0 + p]);
+                        }
+                    }
+                    test(m)
                 };
             }
         };

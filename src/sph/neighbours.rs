@@ -236,7 +236,11 @@ impl CellGrid {
             r as u8
         };
         self.own_reach.clear();
-        self.own_reach.extend(cell_h.iter().map(reach));
+        if ncell >= PAR_CELLS {
+            self.own_reach.par_extend(cell_h.par_iter().map(reach));
+        } else {
+            self.own_reach.extend(cell_h.iter().map(reach));
+        }
         let far = ((cutoff * h_max / size).ceil() as usize).clamp(1, Self::MAX_REACH);
         let mut tmp = std::mem::take(&mut self.cell_h2);
         dilate(self.dims, &mut cell_h, &mut tmp, far, 0.0, f64::max);
@@ -666,10 +670,15 @@ fn dilate<T: Copy + Send + Sync>(
         // whole source row at a time (contiguous, so the compiler's vector loop applies).
         let row = |y: usize, out: &mut [T]| {
             if axis == 0 {
+                // Shifted copies of the row, each taken over the whole row at once (so the
+                // compiler's vector loop applies), in increasing order of the source cell.
                 let s = &src[y * d0..(y + 1) * d0];
-                for (x, o) in out.iter_mut().enumerate() {
-                    let window = &s[x.saturating_sub(r)..=(x + r).min(d0 - 1)];
-                    *o = window.iter().fold(none, |m, &c| op(m, c));
+                for k in 0..=2 * r {
+                    let (o0, s0) = if k < r { (r - k, 0) } else { (0, k - r) };
+                    let len = d0.saturating_sub(o0.max(s0));
+                    for (o, &c) in out[o0..o0 + len].iter_mut().zip(&s[s0..s0 + len]) {
+                        *o = op(*o, c);
+                    }
                 }
             } else {
                 for q in y.saturating_sub(r)..=(y + r).min(d1 - 1) {

@@ -17,6 +17,11 @@
 //!    one support and one cell left the chamber's fields 1.02e-10 of their range off). The set is taken afresh at
 //!    every evaluation, so a disturbance cannot outrun it.
 //!
+//! A cell whose particles were all held in the last two evaluations and kept their places
+//! (`role::unchanged`) has the state it had at the last marking, so its fold is kept from
+//! then (`BlockCache`), and so is the test of a block of such cells: of the quiet fluid only
+//! the `still` bytes are read; the blocks around a changed cell are folded again.
+//!
 //! Active fluid particles are the mobile set of the roles (`role`); quiet ones take the roles
 //! boundary particles take, by their distance from it, and their rates are zero.
 //!

@@ -237,6 +237,37 @@ mod tests {
         assert!(a.u.iter().any(|u| u.abs() > 1e-3));
     }
 
+    /// The activity's cached cell states (`BlockCache`) give the marks of a fresh marking,
+    /// also across a stretch with skipping off (which must drop the cache: the held
+    /// particles' `still` bits then no longer say "as at the last marking").
+    #[test]
+    fn the_cached_cell_states_give_the_bits_of_a_fresh_marking() {
+        let run = |fresh: bool| {
+            let set = ["resolution.per_unit_length=50".to_string()];
+            let case =
+                Case::load(std::path::Path::new("cases/chamber-air-air.toml"), &set).unwrap();
+            let mut sim = Simulation::<DVec2>::new(&case).unwrap();
+            let mut active = Vec::new();
+            for k in 0..16 {
+                sim.set_skip_quiet(!(6..9).contains(&k));
+                if fresh {
+                    sim.cells.invalidate();
+                }
+                sim.step().unwrap();
+                active.push(sim.active);
+            }
+            (sim.snapshot(), active)
+        };
+        let ((a, act_a), (b, act_b)) = (run(false), run(true));
+        assert_eq!(act_a, act_b);
+        assert!(act_a[15] < a.x.len() / 2, "{act_a:?}");
+        for ((name, x), (_, y)) in a.fields().into_iter().zip(b.fields()) {
+            for (i, (p, q)) in x.iter().zip(y.iter()).enumerate() {
+                assert_eq!(p.to_bits(), q.to_bits(), "{name}[{i}]: {p} vs {q}");
+            }
+        }
+    }
+
     /// `role::still`: frozen only when held now, held in the last two step evaluations and in
     /// its place; the count runs only over evaluations that close a step.
     #[test]

@@ -34,6 +34,8 @@ pub struct CellGrid {
     reach: Vec<u8>,
     /// The largest `reach`.
     max_reach: usize,
+    /// The largest `own_reach`.
+    max_own_reach: usize,
     /// Per cell: how many cells its own particles' supports span (`reach` for the largest `h`
     /// of the cell alone, not of those around it).
     own_reach: Vec<u8>,
@@ -238,8 +240,10 @@ impl CellGrid {
         self.own_reach.clear();
         if ncell >= PAR_CELLS {
             self.own_reach.par_extend(cell_h.par_iter().map(reach));
+            self.max_own_reach = self.own_reach.par_iter().copied().max().unwrap_or(0) as usize;
         } else {
             self.own_reach.extend(cell_h.iter().map(reach));
+            self.max_own_reach = self.own_reach.iter().copied().max().unwrap_or(0) as usize;
         }
         let far = ((cutoff * h_max / size).ceil() as usize).clamp(1, Self::MAX_REACH);
         let mut tmp = std::mem::take(&mut self.cell_h2);
@@ -365,7 +369,7 @@ impl CellGrid {
         let mut near = std::mem::take(&mut self.cell_mark2);
         near_cells(
             self.dims,
-            &self.own_reach,
+            (&self.own_reach, self.max_own_reach),
             marked,
             &mut near,
             &mut self.counts,
@@ -556,7 +560,7 @@ impl Extent {
 /// reach.
 fn near_cells(
     dims: [usize; 2],
-    reach: &[u8],
+    (reach, rmax): (&[u8], usize),
     marked: &[bool],
     near: &mut Vec<bool>,
     counts: &mut Vec<i32>,
@@ -566,18 +570,30 @@ fn near_cells(
     near.resize(d0 * d1, false);
     // The box of the marked cells, widened by the largest reach: no cell outside it is near
     // one, and the tables cover it alone.
-    let (mut lo, mut hi) = ([usize::MAX; 2], [0; 2]);
-    for (y, row) in marked.chunks(d0).enumerate() {
-        if let Some(a) = row.iter().position(|&m| m) {
-            let b = d0 - 1 - row.iter().rev().position(|&m| m).unwrap_or(0);
-            lo = [lo[0].min(a), lo[1].min(y)];
-            hi = [hi[0].max(b), y];
-        }
-    }
-    if lo[1] == usize::MAX {
+    let par = d0 * d1 >= PAR_CELLS;
+    let span = |(y, row): (usize, &[bool])| {
+        let a = row.iter().position(|&m| m)?;
+        let b = d0 - 1 - row.iter().rev().position(|&m| m).unwrap_or(0);
+        Some(([a, y], [b, y]))
+    };
+    let join = |(l0, h0): ([usize; 2], [usize; 2]), (l1, h1): ([usize; 2], [usize; 2])| {
+        (
+            [l0[0].min(l1[0]), l0[1].min(l1[1])],
+            [h0[0].max(h1[0]), h0[1].max(h1[1])],
+        )
+    };
+    let found = if par {
+        marked
+            .par_chunks(d0)
+            .enumerate()
+            .filter_map(span)
+            .reduce_with(join)
+    } else {
+        marked.chunks(d0).enumerate().filter_map(span).reduce(join)
+    };
+    let Some((lo, hi)) = found else {
         return;
-    }
-    let rmax = reach.iter().copied().max().unwrap_or(0) as usize;
+    };
     let (x_lo, y_lo) = (lo[0].saturating_sub(rmax), lo[1].saturating_sub(rmax));
     let (x_hi, y_hi) = ((hi[0] + rmax).min(d0 - 1), (hi[1] + rmax).min(d1 - 1));
     // Local coordinates of the box: `e0 x e1` cells from `(x_lo, y_lo)`.
@@ -590,20 +606,26 @@ fn near_cells(
         ((x0, (x + r).min(e0 - 1)), (y0, (y + r).min(e1 - 1)))
     };
     let marked_at = |x: usize, y: usize| marked[(y + y_lo) * d0 + x + x_lo];
-    // `counts[(y + 1) w + x + 1]`: the marked cells in `[0, x] x [0, y]`.
+    // The box's rows of `near`, each with its row `y` (local).
+    let rows = |near: &mut [bool], f: &(dyn Fn(usize, &mut [bool]) + Sync)| {
+        let box_rows = &mut near[y_lo * d0..(y_lo + e1) * d0];
+        each_row(box_rows, d0, par, |y, row| f(y, &mut row[x_lo..x_lo + e0]));
+    };
+    // `counts[(y + 1) w + x + 1]`: the marked cells in `[0, x] x [0, y]`: each row's running
+    // sum, then the rows added down the table.
     counts.clear();
     counts.resize(w * (e1 + 1), 0);
-    for y in 0..e1 {
-        let mut row = 0;
-        for x in 0..e0 {
-            row += i32::from(marked_at(x, y));
-            counts[(y + 1) * w + x + 1] = counts[y * w + x + 1] + row;
+    each_row(&mut counts[w..], w, par, |y, row| {
+        let mut sum = 0;
+        for (x, c) in row[1..].iter_mut().enumerate() {
+            sum += i32::from(marked_at(x, y));
+            *c = sum;
         }
-    }
+    });
+    sum_down(counts, w, 1..e1 + 1);
     // Gathered: a marked cell within the cell's own reach.
     let sums = &*counts;
-    for y in 0..e1 {
-        let out = &mut near[(y + y_lo) * d0 + x_lo..][..e0];
+    rows(near, &|y, out| {
         for (x, o) in out.iter_mut().enumerate() {
             let ((x0, x1), (y0, y1)) = bounds(x, y);
             let box_sum = |x: usize, y: usize| sums[y * w + x];
@@ -611,8 +633,9 @@ fn near_cells(
                 + box_sum(x0, y0)
                 > 0;
         }
-    }
-    // Scattered: each marked cell's own reach, as a difference table summed back.
+    });
+    // Scattered: each marked cell's own reach, as a difference table summed back (along the
+    // rows, then down them).
     counts.fill(0);
     for y in 0..e1 {
         for x in (0..e0).filter(|&x| marked_at(x, y)) {
@@ -623,16 +646,28 @@ fn near_cells(
             counts[(y1 + 1) * w + x1 + 1] += 1;
         }
     }
-    for y in 0..e1 {
-        let mut row = 0;
-        for x in 0..e0 {
-            row += counts[y * w + x];
-            if y > 0 {
-                counts[y * w + x] = counts[(y - 1) * w + x] + row;
-            } else {
-                counts[x] = row;
-            }
-            near[(y + y_lo) * d0 + x + x_lo] |= counts[y * w + x] > 0;
+    each_row(&mut counts[..e1 * w], w, par, |_, row| {
+        let mut sum = 0;
+        for c in row.iter_mut() {
+            sum += *c;
+            *c = sum;
+        }
+    });
+    sum_down(counts, w, 1..e1);
+    let sums = &*counts;
+    rows(near, &|y, out| {
+        for (o, &c) in out.iter_mut().zip(&sums[y * w..y * w + e0]) {
+            *o |= c > 0;
+        }
+    });
+}
+
+/// Adds each row of `w` entries of `t` in `ys` the row above it, in order down the table.
+fn sum_down(t: &mut [i32], w: usize, ys: std::ops::Range<usize>) {
+    for y in ys {
+        let (above, row) = t[(y - 1) * w..(y + 1) * w].split_at_mut(w);
+        for (c, &a) in row.iter_mut().zip(above.iter()) {
+            *c += a;
         }
     }
 }
@@ -850,6 +885,9 @@ mod tests {
             ([1, 9], 0.03, false),
             ([60, 50], 0.3, true),
             ([60, 50], 0.0, false),
+            // Above `PAR_CELLS`: the parallel passes.
+            ([90, 70], 0.02, false),
+            ([90, 70], 0.3, true),
         ] {
             let ncell = dims[0] * dims[1];
             let reach: Vec<u8> = (0..ncell).map(|_| 1 + (lcg(&mut s) * 4.0) as u8).collect();
@@ -857,7 +895,8 @@ mod tests {
                 .map(|c| lcg(&mut s) < share && (!only_patch || patch(c, dims[0])))
                 .collect();
             let (mut near, mut counts) = (Vec::new(), Vec::new());
-            near_cells(dims, &reach, &marked, &mut near, &mut counts);
+            let rmax = reach.iter().copied().max().unwrap_or(0) as usize;
+            near_cells(dims, (&reach, rmax), &marked, &mut near, &mut counts);
             for c in 0..ncell {
                 let (x, y) = (c % dims[0], c / dims[0]);
                 let want = (0..ncell).any(|m| {

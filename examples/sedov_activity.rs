@@ -105,39 +105,38 @@ fn main() {
 }
 
 /// The marks spread to every particle with a pair with a marked one: `|x_i - x_j| <
-/// cutoff max(h_i, h_j)` (binned in cells of the largest support).
+/// cutoff max(h_i, h_j)`, the pairs found by the solver's own cell grid (`CellGrid`), with the
+/// particles put into its cell order as the solver does (`moved_span`, `sorted`).
 fn dilate(s: &sphview::sph::Snapshot, marked: &[bool], cutoff: f64) -> Vec<bool> {
-    let h_max = s.h.iter().copied().fold(0.0, f64::max);
-    let size = cutoff * h_max;
-    let (x0, y0) = (
-        s.x.iter().copied().fold(f64::INFINITY, f64::min),
-        s.y.iter().copied().fold(f64::INFINITY, f64::min),
-    );
-    let cell = |i: usize| {
-        (
-            ((s.x[i] - x0) / size) as i64,
-            ((s.y[i] - y0) / size) as i64,
-        )
-    };
-    let mut bins: std::collections::HashMap<(i64, i64), Vec<usize>> = Default::default();
-    for (j, _) in marked.iter().enumerate().filter(|(_, m)| **m) {
-        bins.entry(cell(j)).or_default().push(j);
+    use sphview::sph::neighbours::{CellGrid, Extent};
+    let x: Vec<glam::DVec2> = (0..s.x.len())
+        .map(|i| glam::DVec2::new(s.x[i], s.y[i]))
+        .collect();
+    let mut grid = CellGrid::default();
+    grid.build(&x, &s.h, cutoff, Extent::of(&x, &s.h));
+    let order: Vec<usize> = grid.order().iter().map(|&j| j as usize).collect();
+    let (xs, hs): (Vec<_>, Vec<_>) = order.iter().map(|&j| (x[j], s.h[j])).unzip();
+    if let Some(span) = grid.moved_span() {
+        grid.sorted(span);
     }
-    (0..s.x.len())
-        .map(|i| {
-            let (cx, cy) = cell(i);
-            marked[i]
-                || (-1..=1).any(|ox| {
-                    (-1..=1).any(|oy| {
-                        bins.get(&(cx + ox, cy + oy)).is_some_and(|js| {
-                            js.iter().any(|&j| {
-                                let r2 = (s.x[i] - s.x[j]).powi(2) + (s.y[i] - s.y[j]).powi(2);
-                                let reach = cutoff * s.h[i].max(s.h[j]);
-                                r2 < reach * reach
-                            })
-                        })
-                    })
-                })
-        })
-        .collect()
+    assert!(grid.is_sorted());
+    let mut out: Vec<bool> = order.iter().map(|&j| marked[j]).collect();
+    let sorted_marks = out.clone();
+    for i in 0..xs.len() {
+        grid.for_each_later_run(i, |a, b| {
+            for j in a..b {
+                let reach = cutoff * hs[i].max(hs[j]);
+                if (xs[i] - xs[j]).length_squared() < reach * reach {
+                    out[j] |= sorted_marks[i];
+                    out[i] |= sorted_marks[j];
+                }
+            }
+        });
+    }
+    // Back to the snapshot's order.
+    let mut back = vec![false; out.len()];
+    for (k, &j) in order.iter().enumerate() {
+        back[j] = out[k];
+    }
+    back
 }

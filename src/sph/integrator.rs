@@ -203,14 +203,19 @@ mod tests {
     use crate::case::Case;
     use glam::DVec2;
 
+    /// The chamber at 50 per unit, as the case file has it otherwise.
+    fn chamber_50() -> Simulation<DVec2> {
+        let set = ["resolution.per_unit_length=50".to_string()];
+        let case = Case::load(std::path::Path::new("cases/chamber-air-air.toml"), &set).unwrap();
+        Simulation::<DVec2>::new(&case).unwrap()
+    }
+
     /// The chamber at 50 per unit (a pipelined sweep, most of the fluid quiet) for `steps`
     /// steps, with the held particles frozen (`role::FROZEN`: their kick, drift, packing and
     /// place in the sweep passed by) or with their `still` bits cleared before every step, so
     /// every pass runs over every particle; the snapshot and how many were frozen at the end.
     fn chamber(steps: usize, freeze: bool) -> (crate::sph::Snapshot, usize) {
-        let set = ["resolution.per_unit_length=50".to_string()];
-        let case = Case::load(std::path::Path::new("cases/chamber-air-air.toml"), &set).unwrap();
-        let mut sim = Simulation::<DVec2>::new(&case).unwrap();
+        let mut sim = chamber_50();
         assert!(sim.params().skip_quiet);
         for _ in 0..steps {
             if !freeze {
@@ -243,10 +248,7 @@ mod tests {
     #[test]
     fn the_cached_cell_states_give_the_bits_of_a_fresh_marking() {
         let run = |fresh: bool| {
-            let set = ["resolution.per_unit_length=50".to_string()];
-            let case =
-                Case::load(std::path::Path::new("cases/chamber-air-air.toml"), &set).unwrap();
-            let mut sim = Simulation::<DVec2>::new(&case).unwrap();
+            let mut sim = chamber_50();
             let mut active = Vec::new();
             for k in 0..16 {
                 sim.set_skip_quiet(!(6..9).contains(&k));

@@ -393,7 +393,7 @@ impl CellGrid {
     /// cannot be said of the particles it holds). A cell whose range of particles and
     /// geometry are those of the last call, all of them kept, keeps its fold; a block of
     /// such cells keeps its test, and only the blocks around a changed cell are folded again,
-    /// so quiet particles are not read at all. The particles must be in cell order
+    /// so the kept particles' `of` is not called. The particles must be in cell order
     /// (`is_sorted`).
     pub fn test_blocks<T: Copy + Send + Sync>(
         &self,
@@ -819,17 +819,18 @@ mod tests {
         let merge = |a: (i64, i64), b: (i64, i64)| (a.0.min(b.0), a.1.max(b.1));
         let none = (i64::MAX, i64::MIN);
         let test = |m: (i64, i64)| m.0 < m.1;
-        let run = |value: &[i64], kept: &(dyn Fn(usize) -> bool + Sync), cache: &mut BlockCache<_>| {
-            let mut out = Vec::new();
-            g.test_blocks(
-                (|j| (value[j], value[j]), kept),
-                (none, merge),
-                test,
-                cache,
-                &mut out,
-            );
-            out
-        };
+        let run =
+            |value: &[i64], kept: &(dyn Fn(usize) -> bool + Sync), cache: &mut BlockCache<_>| {
+                let mut out = Vec::new();
+                g.test_blocks(
+                    (|j| (value[j], value[j]), kept),
+                    (none, merge),
+                    test,
+                    cache,
+                    &mut out,
+                );
+                out
+            };
         let brute = |value: &[i64]| -> Vec<bool> {
             let [d0, d1] = g.dims;
             (0..d0 * d1)
@@ -845,9 +846,12 @@ mod tests {
         };
         let mut cache = BlockCache::default();
         let first = run(&value, &|_| true, &mut cache);
-        assert!(first.iter().all(|&d| !d), "a fresh cache reads every particle");
+        assert!(
+            first.iter().all(|&d| !d),
+            "a fresh cache reads every particle"
+        );
         for round in 0..4 {
-            // Change a few particles, some by the same value (still kept: equal state).
+            // Change a few particles; the caller says so (not kept).
             let changed: Vec<usize> = (0..12)
                 .map(|_| (lcg(&mut s) * x.len() as f64) as usize % x.len())
                 .collect();

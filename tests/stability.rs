@@ -53,6 +53,18 @@ fn leblanc_is_stable() {
     check("cases/hard/leblanc.toml", &[], 1500);
 }
 
+/// Without the grad-h terms a particle by Leblanc's contact falls to `n` = 0.034 at the end,
+/// so its `h` (36) is four tube lengths: the cell grid's reach is then longer than the grid
+/// (which panicked in the reach's dilation before the fix).
+#[test]
+fn leblanc_without_grad_h_runs_to_its_end() {
+    check(
+        "cases/hard/leblanc.toml",
+        &["scheme.grad_h=false"],
+        usize::MAX,
+    );
+}
+
 #[test]
 fn liquid_gas_at_pressure_ratio_1e4_is_stable() {
     check("cases/hard/liquid-gas-1e4.toml", &[], 1500);

@@ -707,10 +707,11 @@ fn dilate<T: Copy + Send + Sync>(
             if axis == 0 {
                 // Shifted copies of the row, each taken over the whole row at once (so the
                 // compiler's vector loop applies), in increasing order of the source cell.
-                let s = &src[y * d0..(y + 1) * d0];
+                // A shift of a row's length or more reaches no cell of it.
+                let (s, r) = (&src[y * d0..(y + 1) * d0], r.min(d0 - 1));
                 for k in 0..=2 * r {
                     let (o0, s0) = if k < r { (r - k, 0) } else { (0, k - r) };
-                    let len = d0.saturating_sub(o0.max(s0));
+                    let len = d0 - o0.max(s0);
                     for (o, &c) in out[o0..o0 + len].iter_mut().zip(&s[s0..s0 + len]) {
                         *o = op(*o, c);
                     }
@@ -873,6 +874,33 @@ mod tests {
         cache.invalidate();
         assert!(run(&value, &|_| true, &mut cache) == brute(&value));
         assert!(brute(&value) != before);
+    }
+
+    /// `dilate` takes the largest value within `r` cells of each cell, a box clipped to the
+    /// grid, also where `r` is as long as the grid or longer (a smoothing length of a large
+    /// share of the domain: Leblanc's fan without grad-h terms), and above `PAR_CELLS`.
+    #[test]
+    fn dilate_equals_brute_force_at_any_reach() {
+        let mut s = 17;
+        for dims in [[11, 1], [1, 7], [5, 4], [90, 70]] {
+            let ncell = dims[0] * dims[1];
+            let v: Vec<f64> = (0..ncell).map(|_| lcg(&mut s)).collect();
+            let big = dims[0].max(dims[1]);
+            for r in [1, 2, big - 1, big, big + 1, 3 * big] {
+                let (mut out, mut tmp) = (v.clone(), Vec::new());
+                dilate(dims, &mut out, &mut tmp, r, 0.0, f64::max);
+                for c in 0..ncell {
+                    let (x, y) = (c % dims[0], c / dims[0]);
+                    let want = (0..ncell)
+                        .filter(|&m| {
+                            (m % dims[0]).abs_diff(x) <= r && (m / dims[0]).abs_diff(y) <= r
+                        })
+                        .map(|m| v[m])
+                        .fold(0.0, f64::max);
+                    assert_eq!(out[c], want, "{dims:?} r {r} cell {c}");
+                }
+            }
+        }
     }
 
     /// `near_cells` marks the cells within either cell's reach of a marked one, in 1D and 2D.

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use crate::sph::params::{self, FieldValue, SchemeParams};
+use crate::sph::params::{self, FieldValue, Preset, SchemeParams};
 
 mod keys;
 mod regions;
@@ -295,6 +295,7 @@ impl Case {
         {
             params::fill_from_preset(scheme);
         }
+        fill_eta_from_preset(&mut filled);
         let mut case: Case = serde_path_to_error::deserialize(toml::Value::Table(filled))
             .map_err(|e| keys::key_error(e, file, None, &table))?;
         case.source = PathBuf::from(file);
@@ -742,6 +743,27 @@ impl Case {
             ));
         }
         Ok(())
+    }
+}
+
+/// `kernel.eta` from the preset (`Preset::eta`) where the case names none. Run after
+/// `fill_from_preset`, so `scheme.preset` is there unless the file names an unknown preset (or
+/// a wrong type), which deserializing then reports.
+fn fill_eta_from_preset(table: &mut toml::Table) {
+    let preset = match table.get("scheme").and_then(|s| s.get("preset")) {
+        None => Some(Preset::CASE_DEFAULT),
+        Some(p) => p.as_str().and_then(Preset::from_label),
+    };
+    let (Some(preset), Some(dim)) = (preset, table.get("dim").and_then(|d| d.as_integer())) else {
+        return;
+    };
+    if let toml::Value::Table(kernel) = table
+        .entry("kernel")
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+    {
+        kernel
+            .entry("eta")
+            .or_insert(toml::Value::Float(preset.eta(dim)));
     }
 }
 

@@ -229,3 +229,37 @@ fn presets_fill_the_scheme_and_a_preset_on_the_command_line_starts_it_over() {
         );
     }
 }
+
+/// A case that names no `kernel.eta` takes its preset's (`Preset::eta`): the robust preset's
+/// 1.1 in 1D, the study's 1.2, and 1.2 in 2D; a named one wins, in the file or on the command
+/// line.
+#[test]
+fn the_kernel_eta_comes_from_the_preset_unless_named() {
+    let eta = |file: &str, sets: &[&str]| {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        Case::load(Path::new(file), &sets)
+            .unwrap_or_else(|e| panic!("{file} {sets:?}: {e}"))
+            .kernel
+            .eta
+    };
+    // 1D: the study case as written, then with the robust preset, and a named eta.
+    assert_eq!(eta("cases/air-air.toml", &[]), 1.2);
+    assert_eq!(eta("cases/air-air.toml", &["scheme.preset=robust"]), 1.1);
+    assert_eq!(
+        eta("cases/air-air.toml", &["scheme.preset=robust", "kernel.eta=1.3"]),
+        1.3
+    );
+    // A file with no [scheme] and no [kernel] runs the case default.
+    assert_eq!(eta("cases/hard/leblanc.toml", &[]), Preset::CASE_DEFAULT.eta(1));
+    assert_eq!(eta("cases/hard/leblanc.toml", &["scheme.preset=study"]), 1.2);
+    // 2D keeps 1.2 with either preset; the chamber's file names its eta.
+    assert_eq!(eta("cases/hard/sedov.toml", &["kernel.eta=1.25"]), 1.25);
+    let text = std::fs::read_to_string("cases/hard/sedov.toml").unwrap();
+    let text = text.replace("eta = 1.2\n", "");
+    assert!(!text.contains("eta ="));
+    for p in Preset::ALL {
+        let set = format!("scheme.preset={}", p.label());
+        let c = Case::from_toml(&text, "sedov-no-eta.toml", &[set]).unwrap();
+        assert_eq!(c.kernel.eta, 1.2, "{p:?}");
+    }
+}

@@ -232,11 +232,10 @@ fn strong_blast_robust_contact_pressure() {
 }
 
 /// Leblanc at 50 per unit: L1(rho) <= 1.5 times the grid reference's at 50 cells per unit
-/// (1.72e-3). Not met: measured 2.70e-3 (2.63e-3 with `mass_flux_field = "log"`; 2.55e-3 with
-/// the flux between equal masses, the preset before, which fails Toro 3 and the tube above).
-/// No dissipation option tried moved it below 2.62e-3 (docs/shocks.md).
+/// (1.72e-3). Measured 2.37e-3 with the robust preset's 1D kernel (`eta` 1.1); at the study's
+/// `eta` 1.2 it was 2.70e-3, over the bound (2.63e-3 with `mass_flux_field = "log"`), and no
+/// dissipation option tried moved it below 2.59e-3 (docs/shocks.md).
 #[test]
-#[ignore = "target not met: L1 2.70e-3 against 2.58e-3"]
 fn leblanc_robust() {
     let r = run("cases/hard/leblanc.toml", &at("robust", 50, None));
     let l1 = r.summary.errors.as_ref().unwrap().l1("rho", false).unwrap();
@@ -272,6 +271,33 @@ fn switch_is_the_same_at_any_thread_count() {
             "{kind}"
         );
     }
+}
+
+/// `scheme.switch_start` sets every particle's factor at the start (clamped to `[switch_min,
+/// 1]`); the default 1 is the start-up of full dissipation. From 0 the factor of the still
+/// gas stays 0 while compression raises it at the diaphragm (0.23 after 20 steps).
+#[test]
+fn the_switch_starts_where_it_is_told() {
+    let start = |keys: &[&str], steps: usize| {
+        let mut o = at("robust", 400, Some(1e-4));
+        o.extend(keys.iter().map(|k| k.to_string()));
+        let case = Case::load(Path::new("cases/air-air.toml"), &o).unwrap();
+        let mut sim = sphview::sph::Simulation::<f64>::new(&case).unwrap();
+        for _ in 0..steps {
+            sim.step().unwrap();
+        }
+        sim.switch_factors()
+    };
+    let all = |a: &[f64], v: f64| a.iter().all(|&f| f == v);
+    assert!(all(&start(&[], 0), 1.0));
+    assert!(all(&start(&["scheme.switch_start=0.3"], 0), 0.3));
+    let floor = ["scheme.switch_min=0.2", "scheme.switch_start=0"];
+    assert!(all(&start(&floor, 0), 0.2));
+    let a = start(&["scheme.switch_start=0"], 20);
+    let most = a.iter().copied().fold(0.0, f64::max);
+    let still = a.iter().filter(|&&f| f == 0.0).count();
+    assert!(most > 0.1, "the diaphragm's factor {most}");
+    assert!(still > a.len() / 2, "{still} of {} still at 0", a.len());
 }
 
 /// A 1D tube with Cullen & Dehnen's switch (robust preset, `switch_viscosity`), stepped to
@@ -475,15 +501,17 @@ fn chamber_robust_no_worse_than_the_study_along_x() {
 }
 
 /// Leblanc at 50 per unit with the mass flux carrying its energy
-/// (`scheme.mass_flux_carries_energy`, docs/scheme.md eq. 5): L1(rho) below the robust
-/// preset's 2.70e-3 (measured 2.59e-3; the target 2.58e-3 is not met), the energy kept as
-/// well as without it (the carried shares conserve `sum m e` over each pair), and Toro 3 (one
-/// particle mass, so no flux and nothing carried) the same bits as without it.
+/// (`scheme.mass_flux_carries_energy`, docs/scheme.md eq. 5), at the study's kernel (`eta`
+/// 1.2): L1(rho) below the robust preset's 2.70e-3 there (measured 2.59e-3), the energy kept
+/// as well as without it (the carried shares conserve `sum m e` over each pair), and Toro 3
+/// (one particle mass, so no flux and nothing carried) the same bits as without it. At the
+/// robust preset's 1D `eta` 1.1 the carried energy no longer helps (2.38e-3 against 2.37e-3).
 #[test]
 fn the_flux_carrying_its_energy_at_leblanc() {
     let with = |file: &str, per_unit: u32, carry: bool| {
         let mut o = at("robust", per_unit, None);
         o.push(format!("scheme.mass_flux_carries_energy={carry}"));
+        o.push("kernel.eta=1.2".into());
         run(file, &o)
     };
     let (on, off) = (

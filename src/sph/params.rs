@@ -97,6 +97,17 @@ impl Preset {
     }
 
     /// The preset's value of every field (`skip_quiet`, which changes no result, stays on).
+    /// The kernel's `eta` (`h = eta dx` on the lattice) of a case that names none, in `dim`
+    /// dimensions: the study's 1.2, and 1.1 for the robust preset in 1D, where it lowers the
+    /// error of every tube (at 1.0 the air-air tube gets worse again at 6400 per unit, at 0.9
+    /// it breaks up at 3200; in 2D 1.1 costs the chamber at 100 per unit; docs/shocks.md).
+    pub fn eta(self, dim: i64) -> f64 {
+        match (self, dim) {
+            (Preset::Robust, 1) => 1.1,
+            _ => 1.2,
+        }
+    }
+
     pub fn params(self) -> SchemeParams {
         let study = SchemeParams::default();
         match self {
@@ -175,6 +186,8 @@ pub struct SchemeParams {
     /// `alpha_v`, raised by compression and decaying to `switch_min` elsewhere.
     pub shock_switch: bool,
     pub switch_min: f64,
+    /// The factor every particle starts at (clamped to `[switch_min, 1]`).
+    pub switch_start: f64,
     pub switch_decay: f64,
     pub switch_viscosity: bool,
     /// Which switch drives the factor (Morris & Monaghan, or Cullen & Dehnen with its limiter).
@@ -220,6 +233,7 @@ impl Default for SchemeParams {
             skip_quiet: true,
             shock_switch: false,
             switch_min: 0.1,
+            switch_start: 1.0,
             switch_decay: 0.1,
             switch_viscosity: true,
             switch_kind: SwitchKind::MorrisMonaghan,
@@ -453,6 +467,11 @@ pub const FIELDS: &[Field] = &[
         switch_min,
         "sw_min",
         "Shock switch: the factor where nothing compresses (at most 1)."
+    ),
+    coefficient!(
+        switch_start,
+        "sw_start",
+        "Shock switch: the factor every particle starts at (1: the start-up keeps the full dissipation; switch_min: only what compression raises)."
     ),
     coefficient!(
         switch_decay,
@@ -919,7 +938,7 @@ mod tests {
         p.conductivity_signal = ConductivitySignal::Pressure;
         assert_eq!(
             p.label(),
-            "study: a_rho=0.5 b_rho=1 a_v=1 b_v=2 a_e=0.25 b_e=0 sw_min=0.1 sw_decay=0.1 flux->e flux(n) no-grad-h switch cond(pressure)"
+            "study: a_rho=0.5 b_rho=1 a_v=1 b_v=2 a_e=0.25 b_e=0 sw_min=0.1 sw_start=1 sw_decay=0.1 flux->e flux(n) no-grad-h switch cond(pressure)"
         );
     }
 }

@@ -324,6 +324,10 @@ impl<V: Vector> Simulation<V> {
         let dx = self.setup.dx;
         self.h.fill(self.setup.eta * dx);
         self.n.fill(1.0 / dx.powi(V::DIM as i32));
+        if self.params.switch_on() {
+            let floor = self.params.switch_min.min(1.0);
+            self.alpha.fill(self.params.switch_start.clamp(floor, 1.0));
+        }
         self.sort_by_cell(Extent::of(&self.x, &self.h));
         for (r, &b) in self.role.iter_mut().zip(&self.boundary) {
             *r = if b { role::NEAR } else { role::FLUID };

@@ -246,12 +246,21 @@ fn the_kernel_eta_comes_from_the_preset_unless_named() {
     assert_eq!(eta("cases/air-air.toml", &[]), 1.2);
     assert_eq!(eta("cases/air-air.toml", &["scheme.preset=robust"]), 1.1);
     assert_eq!(
-        eta("cases/air-air.toml", &["scheme.preset=robust", "kernel.eta=1.3"]),
+        eta(
+            "cases/air-air.toml",
+            &["scheme.preset=robust", "kernel.eta=1.3"]
+        ),
         1.3
     );
     // A file with no [scheme] and no [kernel] runs the case default.
-    assert_eq!(eta("cases/hard/leblanc.toml", &[]), Preset::CASE_DEFAULT.eta(1));
-    assert_eq!(eta("cases/hard/leblanc.toml", &["scheme.preset=study"]), 1.2);
+    assert_eq!(
+        eta("cases/hard/leblanc.toml", &[]),
+        Preset::CASE_DEFAULT.eta(1)
+    );
+    assert_eq!(
+        eta("cases/hard/leblanc.toml", &["scheme.preset=study"]),
+        1.2
+    );
     // 2D keeps 1.2 with either preset; the chamber's file names its eta.
     assert_eq!(eta("cases/hard/sedov.toml", &["kernel.eta=1.25"]), 1.25);
     let text = std::fs::read_to_string("cases/hard/sedov.toml").unwrap();

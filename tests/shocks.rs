@@ -70,9 +70,10 @@ fn air_air_robust_ladder() -> (Vec<f64>, Vec<f64>) {
 
 /// The air-air tube, robust preset, 100 to 1600 per unit (3200 in the ignored test below):
 /// shock and contact within a spacing at every resolution, L1 at 400 no worse than the study's
-/// 2.65e-3, order >= 0.7 as the resolution doubles. Measured: L1 8.60e-3, 4.34e-3, 2.18e-3,
-/// 1.15e-3, 5.89e-4 at 100..1600 (order 0.89 from 400 to 1600); shock within 0.66 and contact
-/// within 0.88 spacings.
+/// 2.65e-3, order >= 0.7 as the resolution doubles. Measured with the preset's 1D kernel
+/// (`eta` 1.1): L1 7.76e-3, 3.93e-3, 1.99e-3, 1.05e-3, 5.40e-4 at 100..1600 (order 0.94 from
+/// 400 to 1600); shock within 0.61 and contact within 0.84 spacings. (At `eta` 1.2: 8.60e-3 ..
+/// 5.89e-4, shock within 0.66, contact within 0.88.)
 #[test]
 fn air_air_robust_converges() {
     let (l1, _) = air_air_robust_ladder();
@@ -81,20 +82,20 @@ fn air_air_robust_converges() {
     assert!(o >= 0.7, "order from 400 to 1600 = {o}");
 }
 
-/// Linf(rho) of the same ladder not growing from 400 to 1600. Not met: 6.03e-2 at 400, 7.11e-2
-/// at 800, 7.33e-2 at 1600 (5.98e-2 at 3200). The largest error is the particle nearest the shock's jump (0.105
+/// Linf(rho) of the same ladder not growing from 400 to 1600. Not met: 6.05e-2 at 400, 7.23e-2
+/// at 800, 7.46e-2 at 1600 (5.99e-2 at 3200, 6.96e-2 at 6400): bounded, not monotone. The largest error is the particle nearest the shock's jump (0.105
 /// high), which samples the smeared jump wherever the lattice puts it: below half the jump at
 /// every rung. With the flux between equal masses (the preset before) it was 6.44e-2 and
 /// 5.18e-2, at the cost of Toro 3 and the tube below (docs/shocks.md).
 #[test]
-#[ignore = "target not met: Linf 6.03e-2 at 400, 7.33e-2 at 1600 (at the shock)"]
+#[ignore = "target not met: Linf 6.05e-2 at 400, 7.46e-2 at 1600 (at the shock)"]
 fn air_air_robust_linf_does_not_grow() {
     let (_, linf) = air_air_robust_ladder();
     assert!(linf[4] <= linf[2], "Linf grows: {linf:?}");
 }
 
-/// The 3200 rung: L1(rho) <= 6e-4 with order >= 0.7 from 400 (measured 2.90e-4, order 0.97
-/// from 400; shock +0.68, contact -0.88 spacings; Linf 5.98e-2). Ignored for its cost (16000 steps, 40 s here).
+/// The 3200 rung: L1(rho) <= 6e-4 with order >= 0.7 from 400 (measured 2.66e-4, order 0.97
+/// from 400; shock +0.63, contact -0.84 spacings; Linf 5.99e-2; at `eta` 1.2 2.90e-4). Ignored for its cost (16000 steps, 40 s here).
 #[test]
 #[ignore = "slow: 3200 particles, 16000 steps"]
 fn air_air_robust_at_3200() {
@@ -108,7 +109,8 @@ fn air_air_robust_at_3200() {
 /// A tube state that is not in `cases/`: (rho, p) = (1, 5) against (0.2, 0.05) at rest,
 /// gamma 1.4, to t = 0.1 at 400 and 800. The robust preset keeps the shock and
 /// the contact within a spacing, converges, and beats the study's scheme. Measured: L1
-/// 9.53e-3 at 400 (study 2.31e-2) and 5.09e-3 at 800 (order 0.90), contact +0.64 spacings.
+/// 8.63e-3 at 400 (study 2.31e-2) and 4.46e-3 at 800 (order 0.95), contact +0.59 spacings
+/// (at `eta` 1.2: 9.53e-3, 5.09e-3, +0.64).
 /// With the flux between equal masses it was 2.40e-2 and 1.99e-2 (order 0.27): the shell
 /// behind the shock came out 5 % too dense (docs/shocks.md).
 #[test]
@@ -142,9 +144,9 @@ fn another_tube_state_robust() {
     assert!(order(r400.0, r800.0, 1.0) >= 0.7);
 }
 
-/// The liquid-gas tube, robust preset: order >= 0.7 from 400 to 800 (measured with `bench
-/// --preset both` 1.74e-3, 8.76e-4, 4.40e-4, 2.21e-4 scaled at 400..3200: 0.99 from 400 to
-/// 3200; the study's 1.04e-2, 6.89e-3, 4.58e-3, 3.21e-3: 0.57).
+/// The liquid-gas tube, robust preset: order >= 0.7 from 400 to 800 (measured 1.67e-3,
+/// 8.38e-4, 4.21e-4, 2.12e-4 scaled at 400..3200: 0.99 from 400 to 3200; at `eta` 1.2
+/// 1.74e-3 .. 2.21e-4; the study's 1.04e-2, 6.89e-3, 4.58e-3, 3.21e-3: 0.57).
 #[test]
 fn liquid_gas_robust_converges() {
     let l1: Vec<f64> = [400, 800]
@@ -201,8 +203,8 @@ fn shell_n_drift(r: &RunResult) -> f64 {
 }
 
 /// Toro's test 3 at 400: L1(rho) <= 1.5 times the grid reference's at 400 cells (3.79e-2), and
-/// the evolved n of the shell within 1e-3 of the summed one. Measured: L1 4.13e-2 (study
-/// 3.83e-1). With the flux between equal masses the shell's n runs 3.6 % above the sum, its
+/// the evolved n of the shell within 1e-3 of the summed one. Measured: L1 3.80e-2, drift
+/// 1.2e-4 (4.13e-2 at `eta` 1.2; study 3.83e-1). With the flux between equal masses the shell's n runs 3.6 % above the sum, its
 /// density 7 % too high, and L1 is 1.77e-1: checked here too, as the diagnosis.
 #[test]
 fn strong_blast_robust_density() {

@@ -96,7 +96,6 @@ impl Preset {
             .map(|i| Self::ALL[i])
     }
 
-    /// The preset's value of every field (`skip_quiet`, which changes no result, stays on).
     /// The kernel's `eta` (`h = eta dx` on the lattice) of a case that names none, in `dim`
     /// dimensions: the study's 1.2, and 1.1 for the robust preset in 1D, where it lowers the
     /// error of every tube (at 1.0 the air-air tube gets worse again at 6400 per unit, at 0.9
@@ -108,6 +107,7 @@ impl Preset {
         }
     }
 
+    /// The preset's value of every field (`skip_quiet`, which changes no result, stays on).
     pub fn params(self) -> SchemeParams {
         let study = SchemeParams::default();
         match self {

@@ -653,6 +653,13 @@ pub fn table(s: &Summary) -> String {
                 let _ = writeln!(o, "  shock radius: not found in the particles' density");
             }
         }
+        if let Some(d) = c.shell_spacings {
+            let _ = writeln!(
+                o,
+                "  shell (centroid of the density excess between R/2 and {:.2} R): {d:+.2} spacings from the exact's",
+                crate::sedov::compare::DISC_RADII
+            );
+        }
         let _ = writeln!(
             o,
             "  thermal energy within R/2: {:.4} (exact {:.4})",

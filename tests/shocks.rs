@@ -377,7 +377,8 @@ fn sedov(preset: &str, per_unit: u32) -> sphview::sedov::compare::SedovCompariso
 /// Sedov at 50 per unit: the shock radius within a spacing of the exact one. Not met: measured
 /// +1.06 (study -0.80; -0.56 with the flux between equal masses, whose shell is too dense and
 /// slow: -2.93 at 100). The ring-mean peak equals the exact profile smoothed by the kernel's
-/// h, so the shell is right in shape and about a spacing ahead (docs/shocks.md).
+/// h; the front's half-height crossing is a spacing ahead, the shell's centroid half a spacing
+/// (`sedov_robust_shell_in_place`, docs/shocks.md).
 #[test]
 #[ignore = "target not met: shock +1.06 spacings"]
 fn sedov_robust_shock_radius_at_50() {
@@ -388,6 +389,28 @@ fn sedov_robust_shock_radius_at_50() {
         s.rho_peak, s.core_thermal
     );
     assert!(off.abs() <= 1.0, "shock {off} spacings off");
+}
+
+/// Where the front's half-height measure puts Sedov's shock a spacing ahead and further the finer
+/// the lattice (+1.06, +1.28, +1.47 at 50, 100, 200), the shell itself is in place: the centroid
+/// of its density excess (`shell_spacings`, src/sedov/compare.rs) lies +0.52, +0.53 and +0.53
+/// spacings from the exact one's (200 measured by hand: 160 s on two threads), so its offset in
+/// x falls at first order (0.0104, 0.0053, 0.0027). Checked at 50 and 100: within a spacing at
+/// both, and the offset in x of order at least 0.9 (the offset in
+/// spacings at 100 at most 2^0.1 times that at 50). The study's shell fails it (-0.50 at 50,
+/// -2.55 at 100). Neither the viscosity nor the time step moves the front (alpha_v 0.5 to 2,
+/// beta_v 1 to 4, cfl 0.15: +1.04 to +1.07 at 50; docs/shocks.md).
+#[test]
+fn sedov_robust_shell_in_place() {
+    let s50 = sedov("robust", 50).shell_spacings.expect("a shell");
+    let s100 = sedov("robust", 100).shell_spacings.expect("a shell");
+    eprintln!("Sedov robust shell: {s50:+.3} at 50, {s100:+.3} at 100 spacings");
+    assert!(s50.abs() <= 1.0 && s100.abs() <= 1.0, "{s50} {s100}");
+    let order_x = order(s50.abs() / 50.0, s100.abs() / 100.0, 1.0);
+    assert!(
+        order_x >= 0.9,
+        "the shell's offset in x falls at order {order_x}"
+    );
 }
 
 /// Sedov at 100 per unit: the shock within a spacing, the thermal energy within R/2 at most 1.5

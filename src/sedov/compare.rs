@@ -9,6 +9,13 @@
 //! `(rho0 + rho_peak) / 2` (linear between the two rings around it, each at the mean radius
 //! of its particles). A smeared but centred jump crosses its half height at the exact shock,
 //! whatever its peak (the smoothed SPH peak stays well below the exact `6 rho0`).
+//!
+//! A second position, of the shell rather than of its front: the centroid radius of the density
+//! excess `(rho - rho0)+` over the particles between `CORE_RADII` and `DISC_RADII` exact shock
+//! radii, of the particles' `rho` against that of the exact density at the same particles (so
+//! the lattice's sampling is the same on both sides). It does not see how the front is shaped:
+//! a shell smeared about its place keeps its centroid, where the half-height crossing of a
+//! lowered, widened front moves out.
 
 use glam::DVec2;
 use serde::Serialize;
@@ -118,6 +125,9 @@ pub struct SedovComparison {
     pub shock_radius: Option<f64>,
     /// `(shock_radius - shock_radius_exact) / dx`.
     pub shock_spacings: Option<f64>,
+    /// The shell's centroid against the exact one's at the same particles, in spacings
+    /// (module doc); `None` when either density has no excess there.
+    pub shell_spacings: Option<f64>,
     /// Highest ring mean of the particles' density, and the exact post-shock density.
     pub rho_peak: f64,
     pub rho_peak_exact: f64,
@@ -204,16 +214,31 @@ pub fn compare(s: &Snapshot, reference: &SedovReference, dx: f64) -> SedovCompar
     let (sol, t) = (&reference.solution, s.t);
     let big_r = sol.shock_radius(t);
     let disc_radius = DISC_RADII * big_r;
+    let core = CORE_RADII * big_r;
     let prof = radial_particles(s, reference.centre);
     let mut sum = [0.0; 3];
     let mut count = 0usize;
+    // Excess-weighted sums of the radius, and the weights: SPH, then exact.
+    let mut shell = [[0.0; 2]; 2];
     for q in prof.iter().take_while(|q| q[0] <= disc_radius) {
         let ex = sol.at(q[0], t);
         sum[0] += (q[1] - ex.rho).abs();
         sum[1] += (q[2] - ex.u).abs();
         sum[2] += (q[4] - ex.p).abs();
         count += 1;
+        if q[0] >= core {
+            for (acc, rho) in shell.iter_mut().zip([q[1], ex.rho]) {
+                let w = (rho - sol.rho0).max(0.0);
+                acc[0] += w * q[0];
+                acc[1] += w;
+            }
+        }
     }
+    let centroid = |acc: [f64; 2]| (acc[1] > 0.0).then(|| acc[0] / acc[1]);
+    let shell_spacings = match (centroid(shell[0]), centroid(shell[1])) {
+        (Some(a), Some(b)) => Some((a - b) / dx),
+        _ => None,
+    };
     let n = count.max(1) as f64;
     let disc = RadialFields {
         rho: sum[0] / n,
@@ -229,7 +254,6 @@ pub fn compare(s: &Snapshot, reference: &SedovReference, dx: f64) -> SedovCompar
     };
     let by = |a: f64, m: f64| if m > 0.0 { a / m } else { f64::NAN };
     let (shock_radius, rho_peak) = shock_of_rings(&rings(&prof, dx, disc_radius), sol.rho0);
-    let core = CORE_RADII * big_r;
     let core_thermal = prof
         .iter()
         .take_while(|q| q[0] <= core)
@@ -255,6 +279,7 @@ pub fn compare(s: &Snapshot, reference: &SedovReference, dx: f64) -> SedovCompar
         shock_radius_exact: big_r,
         shock_radius,
         shock_spacings: shock_radius.map(|r| (r - big_r) / dx),
+        shell_spacings,
         rho_peak,
         rho_peak_exact: post.rho,
         core_thermal,
@@ -379,6 +404,8 @@ mod tests {
         // Rings a spacing wide average the jump: the estimate lies within a spacing.
         let d = c.shock_spacings.expect("a shock");
         assert!(d.abs() < 1.0, "{d} spacings");
+        // The same densities on both sides of the shell's comparison.
+        assert_eq!(c.shell_spacings, Some(0.0));
         assert!(c.valid);
         assert!(c.disc_particles > 0);
         // Particles of equal mass on a lattice under-sample the core's thermal energy (their
@@ -405,6 +432,47 @@ mod tests {
         let d = c.shock_spacings.expect("a shock");
         assert!((d - want).abs() < 1.0, "{d} spacings, want {want}");
         assert!(c.disc.rho > 0.0 && c.disc_scaled.rho > 0.0);
+        // The shell's centroid moves by 4 % of its radius, which lies inside the shock (the
+        // excess starts where the exact density passes rho0, at about 0.8 R).
+        let shell = c.shell_spacings.expect("a shell");
+        eprintln!("stretched: shock {d:+.2}, shell {shell:+.2}, want {want:.2}");
+        assert!(
+            (0.75 * want..=1.02 * want).contains(&shell),
+            "{shell} spacings, want 0.8 to 1 times {want}"
+        );
+    }
+
+    #[test]
+    fn a_smeared_shell_keeps_its_centroid_where_its_front_moves_out() {
+        let r = reference_of(1.0);
+        let (dx, t) = (0.01, 0.6);
+        let exact = compare(&exact_snapshot(&r, dx, t, 1.0), &r, dx);
+        // Each particle's density averaged over the annulus within 3 spacings of its radius
+        // (area-weighted, so the shell's mass stays where it was): a front lowered and widened
+        // more than the SPH one (a ring-mean peak of 3.7 against the robust preset's 4.45 at
+        // 100 per unit), moved by smearing alone.
+        let mut s = exact_snapshot(&r, dx, t, 1.0);
+        let w = 3.0 * dx;
+        for i in 0..s.len() {
+            let rad = s.x[i].hypot(s.y[i]);
+            let (mut m, mut a) = (0.0, 0.0);
+            for k in 0..=60 {
+                let q = (rad - w + 2.0 * w * k as f64 / 60.0).max(0.0);
+                m += r.solution.at(q, t).rho * q;
+                a += q;
+            }
+            s.rho[i] = if a > 0.0 { m / a } else { s.rho[i] };
+        }
+        let c = compare(&s, &r, dx);
+        let front = c.shock_spacings.unwrap() - exact.shock_spacings.unwrap();
+        let shell = c.shell_spacings.unwrap();
+        eprintln!(
+            "smeared: peak {:.2}, front {front:+.2}, shell {shell:+.2} spacings",
+            c.rho_peak
+        );
+        assert!(c.rho_peak < 5.0, "peak {}", c.rho_peak);
+        assert!(front > 0.5, "the front moved {front} spacings");
+        assert!(shell.abs() < 0.25, "the shell moved {shell} spacings");
     }
 
     #[test]

@@ -82,6 +82,10 @@ pub struct Case {
     /// Where the case was read from (not a key of the file).
     #[serde(skip)]
     pub source: PathBuf,
+    /// Whether `kernel.eta` came from the preset (`Preset::eta`: neither the file nor an
+    /// override names it), so that a change of preset (the TUI's row) takes the new one's.
+    #[serde(skip)]
+    pub eta_from_preset: bool,
 }
 
 /// The fluid region `[min, max]` (per axis); boundary particles fill a layer of
@@ -295,10 +299,11 @@ impl Case {
         {
             params::fill_from_preset(scheme);
         }
-        fill_eta_from_preset(&mut filled);
+        let eta_from_preset = fill_eta_from_preset(&mut filled);
         let mut case: Case = serde_path_to_error::deserialize(toml::Value::Table(filled))
             .map_err(|e| keys::key_error(e, file, None, &table))?;
         case.source = PathBuf::from(file);
+        case.eta_from_preset = eta_from_preset;
         case.validate()?;
         Ok(case)
     }
@@ -748,22 +753,24 @@ impl Case {
 
 /// `kernel.eta` from the preset (`Preset::eta`) where the case names none. Run after
 /// `fill_from_preset`, so `scheme.preset` is there unless the file names an unknown preset (or
-/// a wrong type), which deserializing then reports.
-fn fill_eta_from_preset(table: &mut toml::Table) {
+/// a wrong type), which deserializing then reports. True when it filled `eta` in.
+fn fill_eta_from_preset(table: &mut toml::Table) -> bool {
     let preset = match table.get("scheme").and_then(|s| s.get("preset")) {
         None => Some(Preset::CASE_DEFAULT),
         Some(p) => p.as_str().and_then(Preset::from_label),
     };
     let (Some(preset), Some(dim)) = (preset, table.get("dim").and_then(|d| d.as_integer())) else {
-        return;
+        return false;
     };
-    if let toml::Value::Table(kernel) = table
+    match table
         .entry("kernel")
         .or_insert_with(|| toml::Value::Table(toml::Table::new()))
     {
-        kernel
-            .entry("eta")
-            .or_insert(toml::Value::Float(preset.eta(dim)));
+        toml::Value::Table(kernel) if !kernel.contains_key("eta") => {
+            kernel.insert("eta".into(), toml::Value::Float(preset.eta(dim)));
+            true
+        }
+        _ => false,
     }
 }
 

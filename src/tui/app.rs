@@ -768,9 +768,19 @@ impl App {
     }
 
     fn set_field(&mut self, f: &Field, v: FieldValue) {
-        if f.set(&mut self.params, v) {
-            self.send_params();
+        if !f.set(&mut self.params, v) {
+            return;
         }
+        // A new preset brings its kernel where the case leaves `eta` to the preset, as
+        // `--set scheme.preset=...` does: a restart, since the kernel is fixed for a run.
+        let eta = self.params.preset.eta(i64::from(self.case.dim));
+        if f.key == "preset" && self.case.eta_from_preset && eta != self.case.kernel.eta {
+            let mut case = self.case.clone();
+            case.kernel.eta = eta;
+            let what = format!("preset {} (its eta {eta})", self.params.preset.label());
+            return self.restart_with(case, &what);
+        }
+        self.send_params();
     }
 
     fn send_params(&mut self) {
@@ -943,6 +953,8 @@ impl App {
     fn set_eta(&mut self, eta: f64) {
         let mut case = self.case.clone();
         case.kernel.eta = eta;
+        // Named by the user now: a change of preset keeps it.
+        case.eta_from_preset = false;
         self.restart_with(case, &format!("eta {eta}"));
     }
 
@@ -1403,6 +1415,41 @@ mod tests {
         let msg = last_log(&app);
         assert!(msg.contains("resolution.per_unit_length"), "{msg}");
         assert!(msg.contains("particles"), "{msg}");
+    }
+
+    #[test]
+    fn a_change_of_preset_brings_its_eta_where_the_case_names_none() {
+        use crate::sph::params::Preset;
+        // air-air.toml names the study preset and leaves eta to it: 1.2.
+        let mut app = air();
+        assert!(app.case().eta_from_preset);
+        assert_eq!(app.case().kernel.eta, 1.2);
+        select(&mut app, scheme("preset"));
+        press(&mut app, KeyCode::Right);
+        assert_eq!(app.params().preset, Preset::Robust);
+        // The robust preset's 1D kernel, as `--set scheme.preset=robust` gives: a restart.
+        let c = the_restart(&app);
+        assert_eq!(c.kernel.eta, Preset::Robust.eta(1));
+        assert_ne!(c.kernel.eta, 1.2);
+        assert_eq!(c.scheme.preset, Preset::Robust);
+        app.flush_outbox(|_| true);
+        // An eta the user set stays through a change of preset: parameters only.
+        select(&mut app, Row::Eta);
+        press(&mut app, KeyCode::Right);
+        let named = app.case().kernel.eta;
+        app.flush_outbox(|_| true);
+        select(&mut app, scheme("preset"));
+        press(&mut app, KeyCode::Right);
+        assert_eq!(app.params().preset, Preset::Study);
+        assert_eq!(the_set_params(&app).preset, Preset::Study);
+        assert_eq!(app.case().kernel.eta, named);
+        // A file that names its eta keeps it (the chamber's 1.2, either preset).
+        let mut app = App::new(load("chamber-air-air.toml"));
+        assert!(!app.case().eta_from_preset);
+        select(&mut app, scheme("preset"));
+        press(&mut app, KeyCode::Right);
+        assert_eq!(the_set_params(&app).preset, Preset::Robust);
+        assert_eq!(app.case().kernel.eta, 1.2);
     }
 
     #[test]

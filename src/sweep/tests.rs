@@ -336,3 +336,31 @@ fn best_toml_is_a_loadable_case() {
     assert_eq!(c.resolution.per_unit_length, 50);
     assert_eq!(c.regions.len(), 2);
 }
+
+#[test]
+fn a_sedov_row_reads_the_disc_the_shock_and_the_shell() {
+    let m = metrics(ReferenceKind::Sedov);
+    let names: Vec<&str> = m.iter().map(|x| x.name.as_str()).collect();
+    assert_eq!(names, ["l1_rho", "l1_u", "l1_p", "shock", "shell"]);
+    let o = Objective::parse("l1_rho", &m).unwrap();
+    // An offset is not a norm: the objective refuses it.
+    assert!(Objective::parse("shell", &m).is_err());
+    let s = serde_json::json!({
+        "status": "finished",
+        "t": 0.6,
+        "steps": 806,
+        "sedov_errors": {
+            "disc": {"rho": 0.5, "u": 0.25, "p": 0.125},
+            "shock_spacings": 1.06,
+            "shell_spacings": 0.52,
+        },
+    });
+    let g = grid(&["alpha_rho=0,1"]);
+    let r = row_from_summary(&g.points()[0], &s, &m, &o);
+    assert_eq!(r.outcome, Outcome::Finished);
+    assert_eq!(
+        r.values,
+        [Some(0.5), Some(0.25), Some(0.125), Some(1.06), Some(0.52)]
+    );
+    assert_eq!(r.objective, Some(0.5));
+}

@@ -293,13 +293,14 @@ impl Case {
             apply_override(&mut table, arg)?;
         }
         let mut filled = table.clone();
-        if let toml::Value::Table(scheme) = filled
+        let preset = match filled
             .entry("scheme")
             .or_insert_with(|| toml::Value::Table(toml::Table::new()))
         {
-            params::fill_from_preset(scheme);
-        }
-        let eta_from_preset = fill_eta_from_preset(&mut filled);
+            toml::Value::Table(scheme) => params::fill_from_preset(scheme),
+            _ => None,
+        };
+        let eta_from_preset = preset.is_some_and(|p| fill_eta_from_preset(&mut filled, p));
         let mut case: Case = serde_path_to_error::deserialize(toml::Value::Table(filled))
             .map_err(|e| keys::key_error(e, file, None, &table))?;
         case.source = PathBuf::from(file);
@@ -751,15 +752,11 @@ impl Case {
     }
 }
 
-/// `kernel.eta` from the preset (`Preset::eta`) where the case names none. Run after
-/// `fill_from_preset`, so `scheme.preset` is there unless the file names an unknown preset (or
-/// a wrong type), which deserializing then reports. True when it filled `eta` in.
-fn fill_eta_from_preset(table: &mut toml::Table) -> bool {
-    let preset = match table.get("scheme").and_then(|s| s.get("preset")) {
-        None => Some(Preset::CASE_DEFAULT),
-        Some(p) => p.as_str().and_then(Preset::from_label),
-    };
-    let (Some(preset), Some(dim)) = (preset, table.get("dim").and_then(|d| d.as_integer())) else {
+/// `kernel.eta` from `preset` (`Preset::eta`; the one `fill_from_preset` resolved) where the
+/// case names none. True when it filled `eta` in; a missing or mistyped `dim` is left for
+/// deserializing to report.
+fn fill_eta_from_preset(table: &mut toml::Table, preset: Preset) -> bool {
+    let Some(dim) = table.get("dim").and_then(|d| d.as_integer()) else {
         return false;
     };
     match table

@@ -656,7 +656,8 @@ pub fn table(s: &Summary) -> String {
         if let Some(d) = c.shell_spacings {
             let _ = writeln!(
                 o,
-                "  shell (centroid of the density excess between R/2 and {:.2} R): {d:+.2} spacings from the exact's",
+                "  shell (centroid of the density excess between {} R and {} R): {d:+.2} spacings from the exact's",
+                crate::sedov::compare::CORE_RADII,
                 crate::sedov::compare::DISC_RADII
             );
         }

@@ -197,14 +197,15 @@ fn auto_anchor_moves_sites_off_region_faces() {
     assert!(sphview::validation::exact_reference(&c).is_ok());
 }
 
+/// The case file `file` with the overrides `sets`, which must load.
+fn load_with(file: &str, sets: &[&str]) -> Case {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    Case::load(Path::new(file), &sets).unwrap_or_else(|e| panic!("{file} {sets:?}: {e}"))
+}
+
 #[test]
 fn presets_fill_the_scheme_and_a_preset_on_the_command_line_starts_it_over() {
-    let load = |file: &str, sets: &[&str]| {
-        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-        Case::load(Path::new(file), &sets)
-            .unwrap_or_else(|e| panic!("{file} {sets:?}: {e}"))
-            .params()
-    };
+    let load = |file: &str, sets: &[&str]| load_with(file, sets).params();
     // The shipped study case: its preset, with its own keys over it.
     let study = load("cases/air-air.toml", &[]);
     assert_eq!(study.preset, Preset::Study);
@@ -235,13 +236,7 @@ fn presets_fill_the_scheme_and_a_preset_on_the_command_line_starts_it_over() {
 /// line.
 #[test]
 fn the_kernel_eta_comes_from_the_preset_unless_named() {
-    let eta = |file: &str, sets: &[&str]| {
-        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-        Case::load(Path::new(file), &sets)
-            .unwrap_or_else(|e| panic!("{file} {sets:?}: {e}"))
-            .kernel
-            .eta
-    };
+    let eta = |file: &str, sets: &[&str]| load_with(file, sets).kernel.eta;
     // 1D: the study case as written, then with the robust preset, and a named eta.
     assert_eq!(eta("cases/air-air.toml", &[]), 1.2);
     assert_eq!(eta("cases/air-air.toml", &["scheme.preset=robust"]), 1.1);

@@ -673,16 +673,16 @@ fn toml_value(f: &Field, v: FieldValue) -> toml::Value {
 }
 
 /// Completes a case file's `[scheme]` table: every key it leaves out takes the value of its
-/// `preset` ([`Preset::CASE_DEFAULT`] when it names none). A `preset` that is not a preset's
-/// name is left for the reader to refuse, naming the key.
-pub fn fill_from_preset(scheme: &mut toml::Table) {
+/// `preset` ([`Preset::CASE_DEFAULT`] when it names none), which it returns. A `preset` that is
+/// not a preset's name is left for the reader to refuse, naming the key (`None`).
+pub fn fill_from_preset(scheme: &mut toml::Table) -> Option<Preset> {
     let named = scheme
         .get("preset")
         .map(|v| v.as_str().and_then(Preset::from_label));
     let preset = match named {
         None => Preset::CASE_DEFAULT,
         Some(Some(p)) => p,
-        Some(None) => return,
+        Some(None) => return None,
     };
     let base = preset.params();
     for f in FIELDS {
@@ -690,6 +690,7 @@ pub fn fill_from_preset(scheme: &mut toml::Table) {
             scheme.insert(f.key.to_string(), toml_value(f, f.get(&base)));
         }
     }
+    Some(preset)
 }
 
 #[cfg(test)]

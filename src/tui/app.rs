@@ -773,12 +773,14 @@ impl App {
         }
         // A new preset brings its kernel where the case leaves `eta` to the preset, as
         // `--set scheme.preset=...` does: a restart, since the kernel is fixed for a run.
-        let eta = self.params.preset.eta(i64::from(self.case.dim));
-        if f.key == "preset" && self.case.eta_from_preset && eta != self.case.kernel.eta {
-            let mut case = self.case.clone();
-            case.kernel.eta = eta;
-            let what = format!("preset {} (its eta {eta})", self.params.preset.label());
-            return self.restart_with(case, &what);
+        if f.key == "preset" && self.case.eta_from_preset {
+            let eta = self.params.preset.eta(i64::from(self.case.dim));
+            if eta != self.case.kernel.eta {
+                let mut case = self.case.clone();
+                case.kernel.eta = eta;
+                let what = format!("preset {} (its eta {eta})", self.params.preset.label());
+                return self.restart_with(case, &what);
+            }
         }
         self.send_params();
     }

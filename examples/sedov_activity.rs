@@ -8,7 +8,8 @@
 //! pair with one (their sums differ), and an exact one also those with a pair with the latter
 //! (their rates take the partners' `Omega`): the particle-granular margin of two supports.
 //!
-//! `cargo run --release --example sedov_activity -- 100 1e-12` (per unit length, TOL).
+//! `cargo run --release --example sedov_activity -- 100 1e-12` (per unit length, TOL). On the
+//! square deposit (`cases/hard/sedov-square.toml`), where docs/speed-log.md measured it.
 
 use std::path::Path;
 
@@ -24,7 +25,7 @@ fn main() {
         std::process::exit(2);
     };
     let over = vec![format!("resolution.per_unit_length={per_unit}")];
-    let case = match Case::load(Path::new("cases/hard/sedov.toml"), &over) {
+    let case = match Case::load(Path::new("cases/hard/sedov-square.toml"), &over) {
         Ok(c) => c,
         Err(e) => {
             eprintln!("{e}");

@@ -26,6 +26,7 @@ RESOLUTIONS = {
     "leblanc": [50, 100],
     "one-two-three": [200, 400],
     "sedov": [50, 100],
+    "sedov-square": [50, 100],
     "chamber-liquid-gas": [25, 50],
 }
 CASES = sorted(glob.glob("cases/hard/*.toml")) + ["cases/liquid-gas.toml", "cases/chamber-liquid-gas.toml"]

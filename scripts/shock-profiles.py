@@ -4,6 +4,8 @@ as SVG in assets/ (matplotlib):
 
   assets/shocks-air-air-contact-400.svg, -3200.svg   rho and p near the air-air contact
   assets/shocks-sedov-50.svg, -100.svg               Sedov's ring means of rho and p against r
+  assets/shocks-sedov-front-by-direction.svg         the robust Sedov front by direction, the
+                                                     deposit in a square and in a disc
 
 "study" is the case file as shipped (cases/air-air.toml is the study's case) or, for Sedov,
 `scheme.preset=study`; "robust" is `scheme.preset=robust`. The tubes' dt is scaled with the
@@ -13,6 +15,8 @@ two each on two cores.
 Usage: python3 scripts/shock-profiles.py [--only SUBSTRING] [--bin target/release/sphview]
 """
 import argparse
+import json
+import math
 import os
 import subprocess
 import tempfile
@@ -87,6 +91,33 @@ def sedov(binary, per_unit, path):
     finish(fig, axes, exact.r, exact, f"Sedov blast at {per_unit} per unit, t = 0.6", "r", path)
 
 
+def sedov_directions(binary, path):
+    """The front's offset in each sector (summary.json's sector_shock_spacings) against the
+    sector's angle: the square deposit's corners against the disc, at 50 and 100 per unit."""
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    cases = [("square", "cases/hard/sedov-square.toml", STUDY), ("disc", "cases/hard/sedov.toml", ROBUST)]
+    for label, case, colour in cases:
+        for res, style in [(50, "o--"), (100, "s-")]:
+            out = run(binary, case, ["scheme.preset=robust", f"resolution.per_unit_length={res}"])
+            sd = json.load(open(os.path.join(out, "summary.json")))["sedov_errors"]
+            f = sd["sector_shock_spacings"]
+            ang = [360.0 * k / len(f) for k in range(len(f))]
+            spread = sd["shock_spread_spacings"]
+            ax.plot(ang, [math.nan if v is None else v for v in f], style, ms=3.5, lw=0.9, color=colour,
+                    label=f"{label}, {res} per unit (spread {spread:.2f})")
+    for a in range(45, 360, 90):
+        ax.axvline(a, color="grey", lw=0.5, ls=":")
+    ax.axhline(0.0, color=EXACT, lw=1.0)
+    ax.set_xlabel("sector centre, degrees from +x (dotted: the diagonals)")
+    ax.set_ylabel("front - exact R (spacings)")
+    ax.set_xlim(-5, 345)
+    ax.set_title("Sedov, robust preset, t = 0.6: the shock's front by direction", fontsize=10)
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--only", default="", help="draw only the plots whose path holds this")
@@ -97,6 +128,7 @@ def main():
         ("assets/shocks-air-air-contact-3200.svg", lambda p: tube(a.bin, 3200, p)),
         ("assets/shocks-sedov-50.svg", lambda p: sedov(a.bin, 50, p)),
         ("assets/shocks-sedov-100.svg", lambda p: sedov(a.bin, 100, p)),
+        ("assets/shocks-sedov-front-by-direction.svg", lambda p: sedov_directions(a.bin, p)),
     ]
     for path, draw in plots:
         if a.only in path:

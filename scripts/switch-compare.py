@@ -41,11 +41,11 @@ RUNS = [
     ("cases/air-air.toml", 400), ("cases/air-air.toml", 800),
     ("cases/air-air.toml", 1600), ("cases/air-air.toml", 3200),
     ("cases/hard/strong-blast.toml", 400), ("cases/hard/leblanc.toml", None),
-    ("cases/hard/sedov.toml", 50), ("cases/hard/sedov.toml", 100),
+    ("cases/hard/sedov-square.toml", 50), ("cases/hard/sedov-square.toml", 100),
     ("cases/chamber-air-air.toml", 25), ("cases/chamber-air-air.toml", 50),
 ]
 if QUICK:
-    RUNS = [("cases/air-air.toml", 400), ("cases/hard/sedov.toml", 25),
+    RUNS = [("cases/air-air.toml", 400), ("cases/hard/sedov-square.toml", 25),
             ("cases/chamber-air-air.toml", 25)]
 RUNS = [r for r in RUNS if ONLY in f"{r[0]}:{r[1]}"]
 

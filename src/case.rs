@@ -11,7 +11,7 @@ use crate::sph::params::{self, FieldValue, Preset, SchemeParams};
 
 mod keys;
 mod regions;
-pub use regions::{box_energy, exact_region_measures, region_at};
+pub use regions::{box_energy, exact_region_measures, region_at, tile_owners};
 
 /// Most particles a case may ask for: about 400 bytes a particle, so 2e7 is 8 GB.
 pub const MAX_PARTICLES: usize = 20_000_000;
@@ -132,14 +132,22 @@ pub struct Phase {
     pub p_ref: f64,
 }
 
-#[derive(Debug, Clone, Deserialize, serde::Serialize)]
+#[derive(Debug, Clone, Default, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct BoxShape {
     pub min: Vec<f64>,
     pub max: Vec<f64>,
 }
 
-/// A uniform state on a box; later regions override earlier ones where they overlap.
+/// A disc (2D only): the points closer than `radius` to `centre`.
+#[derive(Debug, Clone, Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct DiscShape {
+    pub centre: Vec<f64>,
+    pub radius: f64,
+}
+
+/// A uniform state on a box or a disc; later regions override earlier ones where they overlap.
 #[derive(Debug, Clone, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Region {
@@ -148,8 +156,45 @@ pub struct Region {
     pub p: f64,
     #[serde(default)]
     pub velocity: Option<Vec<f64>>,
-    #[serde(rename = "box")]
+    /// The box as written (`box = { min, max }`); a region gives this or `disc`.
+    #[serde(rename = "box", default, skip_serializing_if = "Option::is_none")]
+    pub box_shape: Option<BoxShape>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub disc: Option<DiscShape>,
+    /// The region's bounding box: its box, or the square around its disc (set on loading).
+    #[serde(skip)]
     pub shape: BoxShape,
+}
+
+impl Region {
+    /// The bounding box of what the file gives (empty when it gives neither shape).
+    fn bounds_as_written(&self) -> BoxShape {
+        match (&self.box_shape, &self.disc) {
+            (Some(b), _) => b.clone(),
+            (None, Some(d)) => BoxShape {
+                min: d.centre.iter().map(|c| c - d.radius).collect(),
+                max: d.centre.iter().map(|c| c + d.radius).collect(),
+            },
+            (None, None) => BoxShape::default(),
+        }
+    }
+
+    /// True when `p` lies strictly inside the region (its box, and its disc if it has one).
+    pub fn contains(&self, p: &[f64]) -> bool {
+        let in_box = p
+            .iter()
+            .enumerate()
+            .all(|(k, &x)| self.shape.min[k] < x && x < self.shape.max[k]);
+        in_box
+            && self.disc.as_ref().is_none_or(|d| {
+                let r2: f64 = p
+                    .iter()
+                    .zip(&d.centre)
+                    .map(|(x, c)| (x - c) * (x - c))
+                    .sum();
+                r2 < d.radius * d.radius
+            })
+    }
 }
 
 #[derive(Debug, Clone, Deserialize, serde::Serialize)]
@@ -305,6 +350,9 @@ impl Case {
             .map_err(|e| keys::key_error(e, file, None, &table))?;
         case.source = PathBuf::from(file);
         case.eta_from_preset = eta_from_preset;
+        for r in &mut case.regions {
+            r.shape = r.bounds_as_written();
+        }
         case.validate()?;
         Ok(case)
     }
@@ -497,21 +545,60 @@ impl Case {
             if let Some(v) = &reg.velocity {
                 self.check_vec(&key("velocity"), v)?;
             }
-            self.check_vec(&key("box.min"), &reg.shape.min)?;
-            self.check_vec(&key("box.max"), &reg.shape.max)?;
-            for k in 0..self.dim as usize {
-                let (lo, hi) = (reg.shape.min[k], reg.shape.max[k]);
-                if hi <= lo {
+            let shape_key = match (&reg.box_shape, &reg.disc) {
+                (Some(_), Some(_)) => {
                     return Err(self.invalid(
-                        &key(&format!("box.max[{k}]")),
-                        hi,
-                        &format!("must be greater than box.min[{k}] = {lo}"),
+                        &key("disc"),
+                        "a disc beside a box",
+                        "a region is a box or a disc: give one of box = { min, max } and disc = { centre, radius }",
                     ));
                 }
+                (None, None) => {
+                    return Err(self.invalid(
+                        &key("box"),
+                        "missing",
+                        "a region needs its shape: box = { min = [...], max = [...] } or (2D) disc = { centre = [...], radius = ... }",
+                    ));
+                }
+                (Some(b), None) => {
+                    self.check_vec(&key("box.min"), &b.min)?;
+                    self.check_vec(&key("box.max"), &b.max)?;
+                    for k in 0..self.dim as usize {
+                        if b.max[k] <= b.min[k] {
+                            return Err(self.invalid(
+                                &key(&format!("box.max[{k}]")),
+                                b.max[k],
+                                &format!("must be greater than box.min[{k}] = {}", b.min[k]),
+                            ));
+                        }
+                    }
+                    "box"
+                }
+                (None, Some(d)) => {
+                    if self.dim != 2 {
+                        return Err(self.invalid(
+                            &key("disc"),
+                            format!("a disc in dim = {}", self.dim),
+                            "a disc needs dim = 2; in 1D give the segment as box = { min = [a], max = [b] }",
+                        ));
+                    }
+                    self.check_vec(&key("disc.centre"), &d.centre)?;
+                    if !(d.radius.is_finite() && d.radius > 0.0) {
+                        return Err(self.invalid(
+                            &key("disc.radius"),
+                            d.radius,
+                            "must be a finite number > 0",
+                        ));
+                    }
+                    "disc"
+                }
+            };
+            for k in 0..self.dim as usize {
+                let (lo, hi) = (reg.shape.min[k], reg.shape.max[k]);
                 let (dlo, dhi) = (self.domain.min[k] - bw, self.domain.max[k] + bw);
                 if hi <= dlo || lo >= dhi {
                     return Err(self.invalid(
-                        &key("box"),
+                        &key(shape_key),
                         format!("{:?}..{:?}", reg.shape.min, reg.shape.max),
                         &format!(
                             "lies outside the domain with its boundary layer ({dlo}..{dhi} on axis {k})"

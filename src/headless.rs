@@ -265,7 +265,10 @@ pub fn run(
         .map(|b| sedov::compare(&snapshot, b, case.dx()));
     if let Some(b) = &blast {
         let rel = (b.energy_boxes - b.solution.energy) / b.solution.energy;
-        if rel.abs() > 1e-9 {
+        // A disc's edge crosses the lattice: its sites count its area only to O(dx), which a
+        // note says; box faces can be moved between particles, which a warning asks for.
+        let disc = case.regions.iter().skip(1).any(|r| r.disc.is_some());
+        if rel.abs() > 1e-9 && !disc {
             warnings.push(format!(
                 "the lattice puts {:.6e} of blast energy in the deposit ({} particles), the boxes' areas {:.6e} ({rel:+.2e}): the exact solution takes the particles' energy (move the box faces between particles to make them agree)",
                 b.solution.energy, b.deposit_particles, b.energy_boxes
@@ -626,6 +629,13 @@ pub fn table(s: &Summary) -> String {
             "  Sedov blast: E = {:.6e} (alpha {:.6}, gamma {}), centre ({:.3e}, {:.3e}), exact shock radius {:.4} at t = {:.4e}",
             c.energy, c.alpha, c.gamma, c.centre[0], c.centre[1], c.shock_radius_exact, c.t
         );
+        if (c.energy_boxes - c.energy).abs() > 1e-9 * c.energy {
+            let _ = writeln!(
+                o,
+                "  (E is what the lattice's sites hold; the regions' areas give {:.6e})",
+                c.energy_boxes
+            );
+        }
         let _ = writeln!(
             o,
             "  {:<22} {:>10} {:>10} {:>10}",
@@ -659,6 +669,18 @@ pub fn table(s: &Summary) -> String {
                 "  shell (centroid of the density excess between {} R and {} R): {d:+.2} spacings from the exact's",
                 crate::sedov::compare::CORE_RADII,
                 crate::sedov::compare::DISC_RADII
+            );
+        }
+        if let Some(spread) = c.shock_spread_spacings {
+            let at = |k: usize| c.sector_shock_spacings[k].unwrap_or(f64::NAN);
+            let q = crate::sedov::compare::SECTORS / 8;
+            let _ = writeln!(
+                o,
+                "  front by direction ({} sectors): spread {spread:.2} spacings; along +x {:+.2}, the diagonal x = y {:+.2}, +y {:+.2}",
+                crate::sedov::compare::SECTORS,
+                at(0),
+                at(q),
+                at(2 * q)
             );
         }
         let _ = writeln!(

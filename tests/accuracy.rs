@@ -120,9 +120,10 @@ fn exact_comparison_is_reported_invalid_once_a_wave_leaves() {
 
 #[test]
 fn sedov_blast_matches_the_self_similar_solution() {
-    // 25 particles per unit (2500 fluid particles, 344 steps, about 2 s), run to t = 0.6.
+    // 25 particles per unit (2500 fluid particles, 344 steps, about 2 s), run to t = 0.6, the
+    // deposit in the square its figures were measured on.
     let case = Case::load(
-        Path::new("cases/hard/sedov.toml"),
+        Path::new("cases/hard/sedov-square.toml"),
         &[
             "scheme.preset=study".to_string(),
             "resolution.per_unit_length=25".to_string(),
@@ -193,12 +194,13 @@ fn sedov_blast_matches_the_self_similar_solution() {
 
 #[test]
 fn sedov_blast_with_conductivity_carries_the_core_energy_out() {
-    // The fix docs/hard-cases.md offers: conductivity at the 1D figure's alpha_e = 0.5, beta_e = 1.0.
+    // The fix docs/hard-cases.md offers: conductivity at the 1D figure's alpha_e = 0.5, beta_e = 1.0,
+    // on the square deposit its figures were measured on.
     // At 25 per unit it moves a quarter of the core's excess out (measured 0.358 within R/2,
     // 0.476 without, exact 0.155) and the shock stays within 2 spacings (measured +1.08); at
     // 50 and 100 per unit it halves the L1 errors (docs/hard-cases.md).
     let r = run(
-        "cases/hard/sedov.toml",
+        "cases/hard/sedov-square.toml",
         &[
             "resolution.per_unit_length=25",
             "scheme.alpha_e=0.5",

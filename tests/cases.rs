@@ -177,6 +177,51 @@ fn chamber_lattice_anchor_keeps_region_mass_exact() {
 }
 
 #[test]
+fn a_disc_region_owns_the_sites_inside_its_circle() {
+    // The chamber with a disc of radius 0.55 in place of its square (its centre off the
+    // lattice's symmetry, so sites lie at every distance from it).
+    let text = std::fs::read_to_string("cases/chamber-air-air.toml").unwrap();
+    let square = "box = { min = [-0.5, -0.5], max = [0.5, 0.5] }";
+    assert!(text.contains(square));
+    let text = text.replace(square, "disc = { centre = [0.013, -0.021], radius = 0.55 }");
+    for res in [25, 50] {
+        let c = Case::from_toml(
+            &text,
+            "disc.toml",
+            &[format!("resolution.per_unit_length={res}")],
+        )
+        .expect("valid");
+        let (centre, r) = ([0.013, -0.021], 0.55);
+        let lat = sphview::sph::setup::lattice::<glam::DVec2>(&c).expect("lattice");
+        let mut inside = 0;
+        for s in lat.sites.iter().filter(|s| !s.boundary) {
+            let d = (s.x.x - centre[0]).hypot(s.x.y - centre[1]);
+            assert_eq!(s.region == 1, d < r, "res {res}: the site {:?} at {d}", s.x);
+            inside += (d < r) as usize;
+        }
+        // The lattice's count of the disc's area, to the lattice's own error.
+        let area = std::f64::consts::PI * r * r;
+        let lattice_area = inside as f64 * c.dx() * c.dx();
+        assert!(
+            (lattice_area - area).abs() < 4.0 * r * c.dx(),
+            "{lattice_area} {area}"
+        );
+        // The region's measure is the disc's area (its edge resolved by halving the tiles it crosses).
+        let m = sphview::sph::setup::exact_region_measures(&c);
+        assert!(((m[1] - area) / area).abs() < 1e-7, "{m:?} against {area}");
+        // The two share the domain, to the round-off of the edge cells' many small sums.
+        assert!((m[0] + m[1] - 25.0).abs() < 1e-7, "{m:?}");
+        // Inside its bounding square but outside the circle: the ambient region's.
+        let corner = [centre[0] + 0.5, centre[1] + 0.5];
+        assert_eq!(sphview::case::region_at(&c, &corner), Some(0));
+        assert_eq!(
+            sphview::case::region_at(&c, &[centre[0] + 0.549, centre[1]]),
+            Some(1)
+        );
+    }
+}
+
+#[test]
 fn auto_anchor_moves_sites_off_region_faces() {
     // Cell centres from x = 0 at spacing 0.1 put a site on the face at x = 0.55; `auto`
     // centres the lattice on the origin instead, and `min` keeps the site on the face.

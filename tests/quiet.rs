@@ -85,7 +85,7 @@ fn chamber_at_25_agrees_with_every_particle_computed() {
 #[test]
 fn sedov_at_25_agrees_with_every_particle_computed() {
     skipping_agrees(
-        "cases/hard/sedov.toml",
+        "cases/hard/sedov-square.toml",
         &["resolution.per_unit_length=25", "time.t_end=0.05"],
         0.99,
     );

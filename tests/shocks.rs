@@ -369,62 +369,75 @@ fn cullen_dehnen_rises_ahead_of_the_shock_only() {
     assert!(most <= 0.05, "contact at rest: {most}");
 }
 
-fn sedov(preset: &str, per_unit: u32) -> sphview::sedov::compare::SedovComparison {
-    let r = run("cases/hard/sedov.toml", &at(preset, per_unit, None));
+/// The Sedov blast with its deposit in a disc (the case file), and in a square.
+const SEDOV: &str = "cases/hard/sedov.toml";
+const SEDOV_SQUARE: &str = "cases/hard/sedov-square.toml";
+
+fn sedov(file: &str, preset: &str, per_unit: u32) -> sphview::sedov::compare::SedovComparison {
+    let r = run(file, &at(preset, per_unit, None));
     r.summary.sedov_errors.expect("a Sedov reference")
 }
 
-/// Sedov at 50 per unit: the shock radius within a spacing of the exact one. Not met: measured
-/// +1.06 (study -0.80; -0.56 with the flux between equal masses, whose shell is too dense and
-/// slow: -2.93 at 100). The ring-mean peak equals the exact profile smoothed by the kernel's
-/// h; the front's half-height crossing is a spacing ahead, the shell's centroid half a spacing
-/// (`sedov_robust_shell_in_place`, docs/shocks.md).
+/// Sedov at 50 and 100 per unit, the deposit a disc: the targets. The shock within a
+/// spacing and its error not growing (measured +0.70 and +0.50; +0.16 at 200, by hand: 141 s on
+/// two threads), the shell's centroid in place (+0.16, +0.07; -0.06 at 200), and at 100 the
+/// thermal energy within R/2 at most 1.5 times the exact (1.13) and the ring-mean density peak
+/// at least 0.75 of the exact 6 (4.504: the exact profile smoothed by the kernel's h peaks at
+/// 4.45). The square deposit (`sedov_square_deposit_leaves_its_corners`) missed the shock's
+/// target: +1.06 and +1.28.
 #[test]
-#[ignore = "target not met: shock +1.06 spacings"]
-fn sedov_robust_shock_radius_at_50() {
-    let s = sedov("robust", 50);
-    let off = s.shock_spacings.expect("a shock found");
-    eprintln!(
-        "Sedov robust 50: shock {off:+.2} spacings, peak {}, thermal {}",
-        s.rho_peak, s.core_thermal
+fn sedov_robust_meets_the_targets_at_50_and_100() {
+    let (s50, s100) = (sedov(SEDOV, "robust", 50), sedov(SEDOV, "robust", 100));
+    let shock = |s: &sphview::sedov::compare::SedovComparison| s.shock_spacings.expect("a shock");
+    let shell = |s: &sphview::sedov::compare::SedovComparison| s.shell_spacings.expect("a shell");
+    let (f50, f100) = (shock(&s50), shock(&s100));
+    let (c50, c100) = (shell(&s50), shell(&s100));
+    eprintln!("Sedov robust: shock {f50:+.3} / {f100:+.3}, shell {c50:+.3} / {c100:+.3} spacings");
+    assert!(f50.abs() <= 1.0 && f100.abs() <= 1.0, "shock {f50} {f100}");
+    assert!(
+        f100.abs() <= f50.abs(),
+        "the shock's error grows: {f50} to {f100}"
     );
-    assert!(off.abs() <= 1.0, "shock {off} spacings off");
+    assert!(c50.abs() <= 1.0 && c100.abs() <= 1.0, "shell {c50} {c100}");
+    sedov_targets_at_100("robust", &s100);
 }
 
-/// Where the front's half-height measure puts Sedov's shock a spacing ahead and further the finer
-/// the lattice (+1.06, +1.28, +1.47 at 50, 100, 200), the shell itself is in place: the centroid
-/// of its density excess (`shell_spacings`, src/sedov/compare.rs) lies +0.52, +0.53 and +0.53
-/// spacings from the exact one's (200 measured by hand: 160 s on two threads), so its offset in
-/// x falls at first order (0.0104, 0.0053, 0.0027). Checked at 50 and 100: within a spacing at
-/// both, and the offset in x of order at least 0.9 (the offset in
-/// spacings at 100 at most 2^0.1 times that at 50). The study's shell fails it (-0.50 at 50,
-/// -2.55 at 100). Neither the viscosity nor the time step moves the front (alpha_v 0.5 to 2,
-/// beta_v 1 to 4, cfl 0.15: +1.04 to +1.07 at 50; docs/shocks.md).
+/// The deposit in a square (|x|, |y| < 0.04) leaves its corners on the shock: the front is
+/// ahead along the diagonals and behind along the axes, by about the same amount in x at every
+/// resolution, so by twice the spacings at twice the resolution (measured, diagonal minus axis:
+/// +0.66 spacings at 50, +1.51 at 100). Averaged over the circle, that front reads +1.06 and
+/// +1.28 spacings (+1.47 at 200): past the target and growing. Its shell's centroid, which
+/// averages the directions, is in place to first order: +0.52 and +0.53 spacings (+0.53 at 200),
+/// checked within a spacing and its offset in x falling at order at least 0.9. The study's
+/// shell fails that (-0.50 at 50, -2.55 at 100). Neither the viscosity nor the time step moves
+/// the square's front (alpha_v 0.5 to 2, beta_v 1 to 4, cfl 0.15: +1.04 to +1.07 at 50).
 #[test]
-fn sedov_robust_shell_in_place() {
-    let s50 = sedov("robust", 50).shell_spacings.expect("a shell");
-    let s100 = sedov("robust", 100).shell_spacings.expect("a shell");
-    eprintln!("Sedov robust shell: {s50:+.3} at 50, {s100:+.3} at 100 spacings");
-    assert!(s50.abs() <= 1.0 && s100.abs() <= 1.0, "{s50} {s100}");
-    let order_x = order(s50.abs() / 50.0, s100.abs() / 100.0, 1.0);
+fn sedov_square_deposit_leaves_its_corners() {
+    let (s50, s100) = (
+        sedov(SEDOV_SQUARE, "robust", 50),
+        sedov(SEDOV_SQUARE, "robust", 100),
+    );
+    let corners = |s: &sphview::sedov::compare::SedovComparison| {
+        let q = sphview::sedov::compare::SECTORS / 8;
+        let f = &s.sector_shock_spacings;
+        f[q].expect("a diagonal front") - f[0].expect("an axis front")
+    };
+    let (d50, d100) = (corners(&s50), corners(&s100));
+    eprintln!("Sedov square: diagonal minus axis {d50:+.3} at 50, {d100:+.3} at 100 spacings");
+    assert!(d50 >= 0.5, "{d50}");
+    assert!(
+        d100 >= 1.6 * d50,
+        "the corners' imprint in x shrinks: {d50} to {d100}"
+    );
+    let c50 = s50.shell_spacings.expect("a shell");
+    let c100 = s100.shell_spacings.expect("a shell");
+    eprintln!("Sedov square shell: {c50:+.3} at 50, {c100:+.3} at 100 spacings");
+    assert!(c50.abs() <= 1.0 && c100.abs() <= 1.0, "{c50} {c100}");
+    let order_x = order(c50.abs() / 50.0, c100.abs() / 100.0, 1.0);
     assert!(
         order_x >= 0.9,
         "the shell's offset in x falls at order {order_x}"
     );
-}
-
-/// Sedov at 100 per unit: the shock within a spacing, the thermal energy within R/2 at most 1.5
-/// times the exact 0.155 and the density peak at least 0.75 of the exact 6. Not met in full:
-/// measured the shock +1.28 spacings off (study -4.34), the thermal energy 0.195 (met; study
-/// 0.469), the peak 4.46 (0.74 of 6; study 5.30, whose shell is too dense). Ignored also for
-/// its cost (about a minute). With the flux between equal masses (the preset before), the
-/// pressure-signal conduction gated by the switch (`alpha_e = 1`, `conduction_switch`) met all
-/// three (-0.18 spacings, 0.225, 5.29) but cost the chamber's e along +x 28 % at 25 per unit
-/// (docs/shocks.md, "Conduction at a blast").
-#[test]
-#[ignore = "target not met: shock +1.28 spacings, peak 0.74 of exact; slow"]
-fn sedov_robust_at_100() {
-    sedov_targets_at_100("robust", &sedov("robust", 100));
 }
 
 /// The Sedov targets at 100 per unit: the shock within a spacing, the thermal energy within R/2
@@ -446,6 +459,8 @@ fn sedov_targets_at_100(what: &str, s: &sphview::sedov::compare::SedovComparison
 
 /// The robust preset with pressure-signal conduction at alpha_e 0.3, gated by the shock switch
 /// and kept between equal masses (`conduction_across_mass_jumps = false`): a blast's variant.
+/// Measured on the square deposit (`SEDOV_SQUARE`), where it was the way to the shock's
+/// target; the disc meets the targets without it.
 const BLAST_CONDUCTION: [&str; 4] = [
     "scheme.alpha_e=0.3",
     "scheme.conductivity_signal=pressure",
@@ -456,7 +471,7 @@ const BLAST_CONDUCTION: [&str; 4] = [
 fn sedov_with(per_unit: u32, keys: &[&str]) -> sphview::sedov::compare::SedovComparison {
     let mut o = at("robust", per_unit, None);
     o.extend(keys.iter().map(|k| k.to_string()));
-    let r = run("cases/hard/sedov.toml", &o);
+    let r = run(SEDOV_SQUARE, &o);
     r.summary.sedov_errors.expect("a Sedov reference")
 }
 
@@ -507,7 +522,7 @@ fn sedov_gated_conduction_at_100() {
         ]
         .map(String::from),
     );
-    let r = run("cases/hard/sedov.toml", &o);
+    let r = run(SEDOV_SQUARE, &o);
     let s = r.summary.sedov_errors.expect("a Sedov reference");
     sedov_targets_at_100("gated conduction", &s);
 }

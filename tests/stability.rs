@@ -82,8 +82,10 @@ fn strong_blast_is_stable() {
 
 #[test]
 fn sedov_blast_is_stable() {
-    // The first 250 of 635 steps at 50 per unit: the deposit's pressure ratio of 6e7 against
-    // the ambient gas, the violent start, and the core emptying.
+    // The first 250 of 635 steps at 50 per unit, the deposit in a square: its pressure ratio
+    // of 6e7 against the ambient gas, the violent start, and the core emptying.
+    check("cases/hard/sedov-square.toml", &[], 250);
+    // The deposit in a disc: 12.7 against 1e-6, over five spacings of radius.
     check("cases/hard/sedov.toml", &[], 250);
 }
 

@@ -50,6 +50,12 @@ const ALLOWED: &[(&str, &str)] = &[
     ),
     ("region[].box.min", "a list of numbers, one per axis"),
     ("region[].box.max", "a list of numbers, one per axis"),
+    (
+        "region[].disc",
+        "a table { centre = [x, y], radius = r } (2D), in place of box",
+    ),
+    ("region[].disc.centre", "a list of two numbers"),
+    ("region[].disc.radius", "a finite number > 0"),
     ("scheme", "a [scheme] section"),
     ("kernel", "a [kernel] section"),
     ("kernel.eta", "a number in [0.5, 3]"),

@@ -73,6 +73,9 @@ pub(crate) fn key(case: &Case, cells_per_unit: usize, quarter: bool) -> String {
             "region phase {phase} rho {:?} p {:?} velocity {vel:?} box {:?} {:?}",
             r.rho, r.p, r.shape.min, r.shape.max
         );
+        if let Some(d) = &r.disc {
+            let _ = writeln!(s, "disc {:?} {:?}", d.centre, d.radius);
+        }
     }
     s
 }

@@ -7,11 +7,17 @@
 //! the cell. Box faces within `1e-9 dx` of a cell face are taken to lie on it (no slivers).
 //! A cell then gets the sums of its regions' mass, momentum and total energy (with each
 //! region's `rho e = p g_k + q_k`), and its volume fraction of phase 0: the mass and energy of
-//! each region are exact, and equal pressures stay equal through the mixture rule.
+//! each region are exact, and equal pressures stay equal through the mixture rule. A sub-box
+//! that a disc's edge crosses is halved instead, down to `2^-10` of the cell across
+//! (`case::tile_owners`).
 
 use super::mixture::Mixture;
 use super::solve::Cons;
-use crate::case::{Case, region_at};
+use crate::case::{Case, tile_owners};
+
+/// Halvings of a grid cell that a disc's edge crosses (`case::tile_owners`): its edge cells
+/// are `2^-10` of the cell across.
+const DISC_CELL_DEPTH: u32 = 10;
 
 /// Box faces closer than this (in cells) to a cell face are taken to lie on it.
 const SNAP_CELLS: f64 = 1e-9;
@@ -80,32 +86,40 @@ fn cell(
     };
     let vol: f64 = (0..d).map(|k| hi[k] - lo[k]).product();
     let mut acc = [0.0; 5];
+    let mut missing = None;
     for wx in cx.windows(2) {
         for wy in cy.windows(2) {
-            let mid = [0.5 * (wx[0] + wx[1]), 0.5 * (wy[0] + wy[1])];
-            let Some(r) = region_at(case, &mid[..d]) else {
-                anyhow::bail!(
-                    "{}: region: the point {:?} of the grid reference's cell {:?}..{:?} lies in no [[region]] box: cover the whole domain",
-                    case.file(),
-                    &mid[..d],
-                    &lo[..d],
-                    &hi[..d]
-                );
-            };
+            let (tlo, thi) = ([wx[0], wy[0]], [wx[1], wy[1]]);
             let f = if d == 2 {
                 (wx[1] - wx[0]) * (wy[1] - wy[0]) / vol
             } else {
                 (wx[1] - wx[0]) / vol
             };
-            let s = &states[r];
-            acc[0] += f * s.rho;
-            acc[1] += f * s.rho * s.vel[0];
-            acc[2] += f * s.rho * s.vel[1];
-            acc[3] += f * s.en;
-            if s.phase0 {
-                acc[4] += f;
-            }
+            tile_owners(case, tlo, thi, DISC_CELL_DEPTH, |r, frac| {
+                let Some(r) = r else {
+                    missing = Some([0.5 * (tlo[0] + thi[0]), 0.5 * (tlo[1] + thi[1])]);
+                    return;
+                };
+                let s = &states[r];
+                let f = f * frac;
+                acc[0] += f * s.rho;
+                acc[1] += f * s.rho * s.vel[0];
+                acc[2] += f * s.rho * s.vel[1];
+                acc[3] += f * s.en;
+                if s.phase0 {
+                    acc[4] += f;
+                }
+            });
         }
+    }
+    if let Some(mid) = missing {
+        anyhow::bail!(
+            "{}: region: the point {:?} of the grid reference's cell {:?}..{:?} lies in no [[region]]: cover the whole domain",
+            case.file(),
+            &mid[..d],
+            &lo[..d],
+            &hi[..d]
+        );
     }
     if case.phases.len() == 1 {
         acc[4] = 1.0;

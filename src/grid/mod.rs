@@ -324,8 +324,10 @@ pub fn quarter_problem(case: &Case) -> Option<String> {
         for k in 0..2 {
             if !sym(r.shape.min[k], r.shape.max[k]) {
                 return Some(format!(
-                    "region[{i}].box is not centred on the origin on axis {k} ({}..{})",
-                    r.shape.min[k], r.shape.max[k]
+                    "region[{i}].{} is not centred on the origin on axis {k} ({}..{})",
+                    if r.disc.is_some() { "disc" } else { "box" },
+                    r.shape.min[k],
+                    r.shape.max[k]
                 ));
             }
         }

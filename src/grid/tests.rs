@@ -339,6 +339,29 @@ fn conservation_2d_closed_box() {
     }
 }
 
+#[test]
+fn a_disc_region_enters_the_grid_with_its_area() {
+    // The chamber with a disc of radius 0.55 in place of its square: the grid's initial mass
+    // is the regions' densities times their areas, the cells the disc's edge crosses
+    // halved down to 2^-10 of a cell.
+    let text = std::fs::read_to_string(case_path("chamber-air-air.toml")).unwrap();
+    let square = "box = { min = [-0.5, -0.5], max = [0.5, 0.5] }";
+    let text = text.replace(square, "disc = { centre = [0.0, 0.0], radius = 0.55 }");
+    let case = Case::from_toml(&text, "disc.toml", &["time.t_end=0.01".into()]).unwrap();
+    let g = solve_2d(&case, 10, false, &mut |_| {}).unwrap();
+    let disc = std::f64::consts::PI * 0.55 * 0.55;
+    let want = 0.125 * (25.0 - disc) + 1.0 * disc;
+    let got = g.info.conservation.initial.mass;
+    // (3.3e-7 measured at 10 cells per unit, the edge's cells 1e-4 across.)
+    assert!(((got - want) / want).abs() < 1e-6, "{got} against {want}");
+    // A box's sub-cells stay exact: the square's mass to round-off.
+    let square_case = load("chamber-air-air.toml", &["time.t_end=0.01"]);
+    let g = solve_2d(&square_case, 10, false, &mut |_| {}).unwrap();
+    let want = 0.125 * 24.0 + 1.0;
+    let got = g.info.conservation.initial.mass;
+    assert!(((got - want) / want).abs() < 1e-12, "{got} against {want}");
+}
+
 /// Mean |rho_a - rho_b| along the positive x semi-axis, on 1000 fixed points.
 fn axis_difference(a: &Grid2D, b: &Grid2D) -> f64 {
     let k = 1000;

@@ -16,6 +16,13 @@
 //! the lattice's sampling is the same on both sides). It does not see how the front is shaped:
 //! a shell smeared about its place keeps its centroid, where the half-height crossing of a
 //! lowered, widened front moves out.
+//!
+//! The front by direction: the same half-height crossing in each of `SECTORS` equal sectors
+//! around the centre, and their spread (the largest minus the smallest offset). A round blast
+//! has a spread of a few tenths of a spacing (its rings hold fewer particles per sector); a
+//! deposit whose corners reach the shock shows there (a square's: faster along the diagonals).
+//! Where the sectors differ, the ring means over the whole circle mix fronts at different
+//! radii; the shell's centroid averages them.
 
 use glam::DVec2;
 use serde::Serialize;
@@ -32,6 +39,9 @@ pub const DISC_RADII: f64 = 1.25;
 /// The core whose thermal energy is reported, in exact shock radii: where the exact solution
 /// holds little mass at nearly uniform pressure, and SPH keeps the deposit's particles.
 pub const CORE_RADII: f64 = 0.5;
+/// Sectors of the front's measure by direction (module doc): 16, so that the lattice's axes
+/// and its diagonals each fall within a sector of their own.
+pub const SECTORS: usize = 16;
 /// Points of the exact profile the field maxima and the core's energy are taken from.
 const MAX_POINTS: usize = 4001;
 
@@ -128,6 +138,13 @@ pub struct SedovComparison {
     /// The shell's centroid against the exact one's at the same particles, in spacings
     /// (module doc); `None` when either density has no excess there.
     pub shell_spacings: Option<f64>,
+    /// The front's offset in each of `SECTORS` equal sectors around the centre, sector `k`
+    /// centred on the angle `k * 360 / SECTORS` degrees from +x, in spacings (module doc);
+    /// `None` where a sector's front is not found.
+    pub sector_shock_spacings: Vec<Option<f64>>,
+    /// The largest minus the smallest of the sectors' offsets: how far the front is from
+    /// round, in spacings.
+    pub shock_spread_spacings: Option<f64>,
     /// Highest ring mean of the particles' density, and the exact post-shock density.
     pub rho_peak: f64,
     pub rho_peak_exact: f64,
@@ -152,10 +169,10 @@ pub struct SedovComparison {
     pub t: f64,
 }
 
-/// Fluid particles as `(r, rho, |v|, v . rhat, p, e, m)`, sorted by radius (ties in lattice
+/// Fluid particles as `(r, rho, |v|, v . rhat, p, e, m, angle)`, sorted by radius (ties in lattice
 /// order).
-fn radial_particles(s: &Snapshot, centre: [f64; 2]) -> Vec<[f64; 7]> {
-    let mut v: Vec<[f64; 7]> = (0..s.len())
+fn radial_particles(s: &Snapshot, centre: [f64; 2]) -> Vec<[f64; 8]> {
+    let mut v: Vec<[f64; 8]> = (0..s.len())
         .filter(|&i| !s.boundary[i])
         .map(|i| {
             let (dx, dy) = (s.x[i] - centre[0], s.y[i] - centre[1]);
@@ -166,7 +183,16 @@ fn radial_particles(s: &Snapshot, centre: [f64; 2]) -> Vec<[f64; 7]> {
                 0.0
             };
             let m = s.mass.get(i).copied().unwrap_or(0.0);
-            [r, s.rho[i], s.u[i].hypot(s.v[i]), u_r, s.p[i], s.e[i], m]
+            [
+                r,
+                s.rho[i],
+                s.u[i].hypot(s.v[i]),
+                u_r,
+                s.p[i],
+                s.e[i],
+                m,
+                dy.atan2(dx),
+            ]
         })
         .collect();
     v.sort_by(|a, b| a[0].total_cmp(&b[0]));
@@ -175,10 +201,10 @@ fn radial_particles(s: &Snapshot, centre: [f64; 2]) -> Vec<[f64; 7]> {
 
 /// Ring means of `rho` (rings `dx` wide out to `r_max`): `(mean radius, mean rho)` of each
 /// ring that holds a particle, from the centre out. `prof` is sorted by radius.
-fn rings(prof: &[[f64; 7]], dx: f64, r_max: f64) -> Vec<(f64, f64)> {
+fn rings<'a>(prof: impl IntoIterator<Item = &'a [f64; 8]>, dx: f64, r_max: f64) -> Vec<(f64, f64)> {
     let mut out = Vec::new();
     let (mut ring, mut n, mut sr, mut srho) = (0usize, 0usize, 0.0, 0.0);
-    for q in prof.iter().take_while(|q| q[0] <= r_max) {
+    for q in prof.into_iter().take_while(|q| q[0] <= r_max) {
         let k = (q[0] / dx) as usize;
         if k != ring && n > 0 {
             out.push((sr / n as f64, srho / n as f64));
@@ -254,6 +280,23 @@ pub fn compare(s: &Snapshot, reference: &SedovReference, dx: f64) -> SedovCompar
     };
     let by = |a: f64, m: f64| if m > 0.0 { a / m } else { f64::NAN };
     let (shock_radius, rho_peak) = shock_of_rings(&rings(&prof, dx, disc_radius), sol.rho0);
+    let sector_shock_spacings: Vec<Option<f64>> = (0..SECTORS)
+        .map(|k| {
+            let width = std::f64::consts::TAU / SECTORS as f64;
+            // Sector k is centred on the angle k * width.
+            let in_sector = |q: &&[f64; 8]| {
+                let a = (q[7] + 0.5 * width).rem_euclid(std::f64::consts::TAU);
+                ((a / width) as usize).min(SECTORS - 1) == k
+            };
+            let ring = rings(prof.iter().filter(in_sector), dx, disc_radius);
+            shock_of_rings(&ring, sol.rho0).0.map(|r| (r - big_r) / dx)
+        })
+        .collect();
+    let found: Vec<f64> = sector_shock_spacings.iter().flatten().copied().collect();
+    let shock_spread_spacings = (found.len() == SECTORS).then(|| {
+        found.iter().fold(f64::MIN, |a, &b| a.max(b))
+            - found.iter().fold(f64::MAX, |a, &b| a.min(b))
+    });
     let core_thermal = prof
         .iter()
         .take_while(|q| q[0] <= core)
@@ -280,6 +323,8 @@ pub fn compare(s: &Snapshot, reference: &SedovReference, dx: f64) -> SedovCompar
         shock_radius,
         shock_spacings: shock_radius.map(|r| (r - big_r) / dx),
         shell_spacings,
+        sector_shock_spacings,
+        shock_spread_spacings,
         rho_peak,
         rho_peak_exact: post.rho,
         core_thermal,
@@ -357,6 +402,16 @@ mod tests {
     /// A snapshot of particles on a lattice of spacing `dx` over `[-1, 1]^2` holding the exact
     /// solution at time `t`, with the radius of each scaled by `stretch` before sampling.
     fn exact_snapshot(r: &SedovReference, dx: f64, t: f64, stretch: f64) -> Snapshot {
+        exact_snapshot_by(r, dx, t, |_| stretch)
+    }
+
+    /// The same with the stretch a function of the angle from +x.
+    fn exact_snapshot_by(
+        r: &SedovReference,
+        dx: f64,
+        t: f64,
+        stretch: impl Fn(f64) -> f64,
+    ) -> Snapshot {
         let n = (2.0 / dx).round() as usize;
         let mut s = Snapshot {
             dim: 2,
@@ -367,7 +422,7 @@ mod tests {
             for k in 0..n {
                 let (x, y) = (-1.0 + (i as f64 + 0.5) * dx, -1.0 + (k as f64 + 0.5) * dx);
                 let rad = x.hypot(y);
-                let q = r.solution.at(rad / stretch, t);
+                let q = r.solution.at(rad / stretch(y.atan2(x)), t);
                 s.x.push(x);
                 s.y.push(y);
                 s.u.push(q.u * x / rad);
@@ -473,6 +528,39 @@ mod tests {
         assert!(c.rho_peak < 5.0, "peak {}", c.rho_peak);
         assert!(front > 0.5, "the front moved {front} spacings");
         assert!(shell.abs() < 0.25, "the shell moved {shell} spacings");
+    }
+
+    #[test]
+    fn the_front_by_sector_sees_a_blast_out_of_round() {
+        let r = reference_of(1.0);
+        let (dx, t) = (0.01, 0.6);
+        let round = compare(&exact_snapshot(&r, dx, t, 1.0), &r, dx);
+        assert_eq!(round.sector_shock_spacings.len(), SECTORS);
+        let spread = round.shock_spread_spacings.expect("every sector's front");
+        assert!(spread < 0.5, "a round blast spreads {spread} spacings");
+        // Its shock 1 % further out along the axes and 1 % nearer along the diagonals: the
+        // sectors centred on them (0 and 2) differ by about 2 % of R (1.56 spacings), less the
+        // sectors' own averaging of the cosine (a factor 0.9).
+        let eps = 0.01;
+        let square = compare(
+            &exact_snapshot_by(&r, dx, t, |a| 1.0 + eps * (4.0 * a).cos()),
+            &r,
+            dx,
+        );
+        let want = 2.0 * eps * r.solution.shock_radius(t) / dx;
+        let spread = square.shock_spread_spacings.expect("every sector's front");
+        let s = &square.sector_shock_spacings;
+        let (axis, diagonal) = (s[0].unwrap(), s[2].unwrap());
+        eprintln!(
+            "out of round: spread {spread:.2}, axis {axis:+.2}, diagonal {diagonal:+.2}, want {want:.2}"
+        );
+        assert!(
+            (0.7 * want..=1.1 * want).contains(&spread),
+            "{spread}, want {want}"
+        );
+        assert!(axis - diagonal > 0.7 * want, "{axis} {diagonal}");
+        // The shell's centroid averages the directions: it stays.
+        assert!(square.shell_spacings.unwrap().abs() < 0.25);
     }
 
     #[test]

@@ -49,7 +49,8 @@ fn sites_on_faces(case: &Case, anchor: Anchor) -> bool {
     (0..case.dim as usize).any(|k| {
         let (o, _, _) = axis_sites(case, k, anchor);
         let (lo, hi) = (case.domain.min[k] - bw, case.domain.max[k] + bw);
-        case.regions.iter().any(|r| {
+        // A disc's bounding box has no faces of its own.
+        case.regions.iter().filter(|r| r.disc.is_none()).any(|r| {
             [r.shape.min[k], r.shape.max[k]].iter().any(|&f| {
                 let q = (f - o) / dx;
                 f > lo && f < hi && (q - q.round()).abs() < 1e-6

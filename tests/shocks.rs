@@ -383,7 +383,7 @@ fn sedov(file: &str, preset: &str, per_unit: u32) -> sphview::sedov::compare::Se
 /// two threads), the shell's centroid in place (+0.16, +0.07; -0.06 at 200), and at 100 the
 /// thermal energy within R/2 at most 1.5 times the exact (1.13) and the ring-mean density peak
 /// at least 0.75 of the exact 6 (4.504: the exact profile smoothed by the kernel's h peaks at
-/// 4.45). The square deposit (`sedov_square_deposit_leaves_its_corners`) missed the shock's
+/// 4.45). The square deposit (`sedov_square_shock_radius_at_50_and_100`) misses the shock's
 /// target: +1.06 and +1.28.
 #[test]
 fn sedov_robust_meets_the_targets_at_50_and_100() {
@@ -402,35 +402,45 @@ fn sedov_robust_meets_the_targets_at_50_and_100() {
     sedov_targets_at_100("robust", &s100);
 }
 
-/// The deposit in a square (|x|, |y| < 0.04) leaves its corners on the shock: the front is
-/// ahead along the diagonals and behind along the axes, by about the same amount in x at every
-/// resolution, so by twice the spacings at twice the resolution (measured, diagonal minus axis:
-/// +0.66 spacings at 50, +1.51 at 100). Averaged over the circle, that front reads +1.06 and
-/// +1.28 spacings (+1.47 at 200): past the target and growing. Its shell's centroid, which
-/// averages the directions, is in place to first order: +0.52 and +0.53 spacings (+0.53 at 200),
-/// checked within a spacing and its offset in x falling at order at least 0.9. The study's
-/// shell fails that (-0.50 at 50, -2.55 at 100). Neither the viscosity nor the time step moves
-/// the square's front (alpha_v 0.5 to 2, beta_v 1 to 4, cfl 0.15: +1.04 to +1.07 at 50).
+/// The deposit in a square (|x|, |y| < 0.04): the shock within a spacing and not growing. Not
+/// met: the front over the circle is +1.06, +1.28 and +1.47 spacings ahead at 50, 100 and 200.
+/// By direction (16 sectors), the SPH front is ahead along the diagonals by 0.0132, 0.0151 and
+/// 0.0099 in x (0.66, 1.51 and 1.97 spacings), where the grid reference's converged square
+/// blast has its axes ahead, by 0.008 to 0.009 (`grid::tests::the_grid_puts_a_square_deposits_
+/// axes_ahead_of_its_diagonals`): an error of the scheme at the square's corners, about 0.02 in x
+/// at every resolution measured. The blast's conduction cuts it to 0.0054 at 100 (front +0.94),
+/// at the chamber's cost (docs/shocks.md, "Sedov's deposit"). The disc meets the target
+/// (`sedov_robust_meets_the_targets_at_50_and_100`). Ignored also for its cost.
 #[test]
-fn sedov_square_deposit_leaves_its_corners() {
-    let (s50, s100) = (
-        sedov(SEDOV_SQUARE, "robust", 50),
-        sedov(SEDOV_SQUARE, "robust", 100),
-    );
-    let corners = |s: &sphview::sedov::compare::SedovComparison| {
-        let q = sphview::sedov::compare::SECTORS / 8;
-        let f = &s.sector_shock_spacings;
-        f[q].expect("a diagonal front") - f[0].expect("an axis front")
-    };
-    let (d50, d100) = (corners(&s50), corners(&s100));
-    eprintln!("Sedov square: diagonal minus axis {d50:+.3} at 50, {d100:+.3} at 100 spacings");
-    assert!(d50 >= 0.5, "{d50}");
-    assert!(
-        d100 >= 1.6 * d50,
-        "the corners' imprint in x shrinks: {d50} to {d100}"
-    );
-    let c50 = s50.shell_spacings.expect("a shell");
-    let c100 = s100.shell_spacings.expect("a shell");
+#[ignore = "target not met on the square deposit: front +1.06, +1.28 spacings; slow"]
+fn sedov_square_shock_radius_at_50_and_100() {
+    let f50 = sedov(SEDOV_SQUARE, "robust", 50)
+        .shock_spacings
+        .expect("a shock");
+    let f100 = sedov(SEDOV_SQUARE, "robust", 100)
+        .shock_spacings
+        .expect("a shock");
+    eprintln!("Sedov square: front {f50:+.2} at 50, {f100:+.2} at 100 spacings");
+    assert!(f50.abs() <= 1.0 && f100.abs() <= 1.0, "{f50} {f100}");
+    assert!(f100.abs() <= f50.abs(), "{f50} to {f100}");
+}
+
+/// The square deposit's shell is in place where its front is not: the centroid of its density
+/// excess (`shell_spacings`, src/sedov/compare.rs), which averages the directions, lies +0.52,
+/// +0.53 and +0.53 spacings from the exact one's at 50, 100 and 200 (200 by hand), so its offset
+/// in x falls at first order (0.0104, 0.0053, 0.0027). Checked at 50 and 100: within a spacing
+/// at both, and the offset in x of order at least 0.9 (the offset in spacings at 100 at most
+/// 2^0.1 times that at 50). The study's shell fails it (-0.50 at 50, -2.55 at 100). Neither the
+/// viscosity nor the time step moves the square's front (alpha_v 0.5 to 2, beta_v 1 to 4, cfl
+/// 0.15: +1.04 to +1.07 at 50; docs/shocks.md).
+#[test]
+fn sedov_square_shell_in_place() {
+    let c50 = sedov(SEDOV_SQUARE, "robust", 50)
+        .shell_spacings
+        .expect("a shell");
+    let c100 = sedov(SEDOV_SQUARE, "robust", 100)
+        .shell_spacings
+        .expect("a shell");
     eprintln!("Sedov square shell: {c50:+.3} at 50, {c100:+.3} at 100 spacings");
     assert!(c50.abs() <= 1.0 && c100.abs() <= 1.0, "{c50} {c100}");
     let order_x = order(c50.abs() / 50.0, c100.abs() / 100.0, 1.0);

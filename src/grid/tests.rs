@@ -362,6 +362,54 @@ fn a_disc_region_enters_the_grid_with_its_area() {
     assert!(((got - want) / want).abs() < 1e-12, "{got} against {want}");
 }
 
+/// The grid's cells as the particles of a snapshot (their centres, fields and masses).
+fn cells_as_snapshot(g: &Grid2D) -> crate::sph::Snapshot {
+    let mut s = crate::sph::Snapshot {
+        dim: 2,
+        t: g.t,
+        ..Default::default()
+    };
+    for j in 0..g.ny {
+        for i in 0..g.nx {
+            let k = j * g.nx + i;
+            s.x.push(g.xc(i));
+            s.y.push(g.yc(j));
+            s.u.push(g.u[k]);
+            s.v.push(g.v[k]);
+            s.rho.push(g.rho[k]);
+            s.p.push(g.p[k]);
+            s.e.push(g.e[k]);
+            s.mass.push(g.rho[k] * g.dx * g.dx);
+            s.boundary.push(false);
+        }
+    }
+    s
+}
+
+#[test]
+fn the_grid_puts_a_square_deposits_axes_ahead_of_its_diagonals() {
+    // Sedov released in a square (cases/hard/sedov-square.toml), on the quarter grid at 200
+    // cells per unit, measured as the SPH blast is (sedov::compare, its 16 sectors): the
+    // converged square blast has its front ahead along the axes, not the diagonals (axis minus
+    // diagonal 0.0085, 0.0081, 0.0089 and 0.0093 at 100, 200, 400 and 800 cells per unit), and
+    // over the circle on the point blast's radius (+0.0037 at 200, -0.0003 at 800). The SPH
+    // blast of the same square has its diagonals ahead by 0.013 to 0.015 (docs/shocks.md,
+    // "Sedov's deposit").
+    let case = load("hard/sedov-square.toml", &[]);
+    let g = solve_2d(&case, 200, true, &mut |_| {}).unwrap();
+    let reference = crate::sedov::compare::reference(&case).unwrap().unwrap();
+    let c = crate::sedov::compare::compare(&cells_as_snapshot(&g), &reference, g.dx);
+    let f = &c.sector_shock_spacings;
+    let q = crate::sedov::compare::SECTORS / 8;
+    let lead = (f[0].expect("an axis front") - f[q].expect("a diagonal front")) * g.dx;
+    let ring = c.shock_spacings.expect("a front") * g.dx;
+    eprintln!(
+        "grid square: the axis ahead of the diagonal by {lead:.4}, the ring front {ring:+.4}"
+    );
+    assert!((0.006..=0.012).contains(&lead), "{lead}");
+    assert!(ring.abs() <= 0.01, "{ring}");
+}
+
 /// Mean |rho_a - rho_b| along the positive x semi-axis, on 1000 fixed points.
 fn axis_difference(a: &Grid2D, b: &Grid2D) -> f64 {
     let k = 1000;

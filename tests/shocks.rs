@@ -387,19 +387,38 @@ fn sedov(file: &str, preset: &str, per_unit: u32) -> sphview::sedov::compare::Se
 /// target: +1.06 and +1.28.
 #[test]
 fn sedov_robust_meets_the_targets_at_50_and_100() {
-    let (s50, s100) = (sedov(SEDOV, "robust", 50), sedov(SEDOV, "robust", 100));
-    let shock = |s: &sphview::sedov::compare::SedovComparison| s.shock_spacings.expect("a shock");
-    let shell = |s: &sphview::sedov::compare::SedovComparison| s.shell_spacings.expect("a shell");
-    let (f50, f100) = (shock(&s50), shock(&s100));
-    let (c50, c100) = (shell(&s50), shell(&s100));
-    eprintln!("Sedov robust: shock {f50:+.3} / {f100:+.3}, shell {c50:+.3} / {c100:+.3} spacings");
-    assert!(f50.abs() <= 1.0 && f100.abs() <= 1.0, "shock {f50} {f100}");
+    let (s50, s100) = sedov_50_100(SEDOV);
+    assert_front_in_place("disc", &s50, &s100);
+    shells_in_place("disc", &s50, &s100);
+    sedov_targets_at_100("robust", &s100);
+}
+
+type Blast = sphview::sedov::compare::SedovComparison;
+
+/// The robust blast of `file` at 50 and 100 per unit.
+fn sedov_50_100(file: &str) -> (Blast, Blast) {
+    (sedov(file, "robust", 50), sedov(file, "robust", 100))
+}
+
+/// The front over the circle within a spacing at 50 and 100, its error not growing.
+fn assert_front_in_place(what: &str, s50: &Blast, s100: &Blast) {
+    let f50 = s50.shock_spacings.expect("a shock");
+    let f100 = s100.shock_spacings.expect("a shock");
+    eprintln!("Sedov {what}: front {f50:+.3} at 50, {f100:+.3} at 100 spacings");
+    assert!(f50.abs() <= 1.0 && f100.abs() <= 1.0, "front {f50} {f100}");
     assert!(
         f100.abs() <= f50.abs(),
-        "the shock's error grows: {f50} to {f100}"
+        "the front's error grows: {f50} to {f100}"
     );
+}
+
+/// The shell's centroid within a spacing at 50 and 100; its offsets in spacings.
+fn shells_in_place(what: &str, s50: &Blast, s100: &Blast) -> (f64, f64) {
+    let c50 = s50.shell_spacings.expect("a shell");
+    let c100 = s100.shell_spacings.expect("a shell");
+    eprintln!("Sedov {what}: shell {c50:+.3} at 50, {c100:+.3} at 100 spacings");
     assert!(c50.abs() <= 1.0 && c100.abs() <= 1.0, "shell {c50} {c100}");
-    sedov_targets_at_100("robust", &s100);
+    (c50, c100)
 }
 
 /// The deposit in a square (|x|, |y| < 0.04): the shock within a spacing and not growing. Not
@@ -414,15 +433,8 @@ fn sedov_robust_meets_the_targets_at_50_and_100() {
 #[test]
 #[ignore = "target not met on the square deposit: front +1.06, +1.28 spacings; slow"]
 fn sedov_square_shock_radius_at_50_and_100() {
-    let f50 = sedov(SEDOV_SQUARE, "robust", 50)
-        .shock_spacings
-        .expect("a shock");
-    let f100 = sedov(SEDOV_SQUARE, "robust", 100)
-        .shock_spacings
-        .expect("a shock");
-    eprintln!("Sedov square: front {f50:+.2} at 50, {f100:+.2} at 100 spacings");
-    assert!(f50.abs() <= 1.0 && f100.abs() <= 1.0, "{f50} {f100}");
-    assert!(f100.abs() <= f50.abs(), "{f50} to {f100}");
+    let (s50, s100) = sedov_50_100(SEDOV_SQUARE);
+    assert_front_in_place("square", &s50, &s100);
 }
 
 /// The square deposit's shell is in place where its front is not: the centroid of its density
@@ -435,14 +447,8 @@ fn sedov_square_shock_radius_at_50_and_100() {
 /// 0.15: +1.04 to +1.07 at 50; docs/shocks.md).
 #[test]
 fn sedov_square_shell_in_place() {
-    let c50 = sedov(SEDOV_SQUARE, "robust", 50)
-        .shell_spacings
-        .expect("a shell");
-    let c100 = sedov(SEDOV_SQUARE, "robust", 100)
-        .shell_spacings
-        .expect("a shell");
-    eprintln!("Sedov square shell: {c50:+.3} at 50, {c100:+.3} at 100 spacings");
-    assert!(c50.abs() <= 1.0 && c100.abs() <= 1.0, "{c50} {c100}");
+    let (s50, s100) = sedov_50_100(SEDOV_SQUARE);
+    let (c50, c100) = shells_in_place("square", &s50, &s100);
     let order_x = order(c50.abs() / 50.0, c100.abs() / 100.0, 1.0);
     assert!(
         order_x >= 0.9,

@@ -78,8 +78,9 @@ Examples:
 [scheme] key (alpha_rho, beta_rho, alpha_v, beta_v, alpha_e, beta_e, mass_flux_field, ...),
 resolution, eta, cutoff, or any dotted case key (time.dt, region.1.rho).
 --minimise takes a weighted sum of sweep.csv's norm columns: l1_rho, l2_u, linf_p, ... (exact
-reference), l1_rho, axis_l1_p, ... (grid), l1_rho, l1_u, l1_p (Sedov; its table also has the
-shock's and the shell's offsets, shock and shell).
+reference), l1_rho, axis_l1_p, ... (grid), l1_rho, l1_u, l1_p and spread (Sedov: spread is how
+far the front is from round, in spacings; its table also has the shock's and the shell's
+offsets, shock and shell).
 
 Exit codes: 0 done, 1 runs missing (--collect), 2 bad input, 130 interrupted (run the same
 command again to resume).";

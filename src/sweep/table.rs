@@ -63,7 +63,8 @@ enum Source {
 
 /// The metric columns of a case's reference: L1, L2, Linf of rho, u, p, e, the shock and
 /// contact offsets (exact); L1 of rho, p, e over the plane and along +x (grid); L1 of rho,
-/// |u|, p over the disc, the shock radius's offset and the shell centroid's (Sedov); none
+/// |u|, p over the disc, the shock radius's offset, the shell centroid's and the spread of the
+/// front by direction (Sedov); none
 /// without a reference.
 pub fn metrics(kind: ReferenceKind) -> Vec<Metric> {
     let norm = |name: String, ptr: String| Metric {
@@ -112,6 +113,11 @@ pub fn metrics(kind: ReferenceKind) -> Vec<Metric> {
             m.push(offset(
                 "shell",
                 Source::Pointer("/sedov_errors/shell_spacings".into()),
+            ));
+            // Never negative, so an objective may take it.
+            m.push(norm(
+                "spread".into(),
+                "/sedov_errors/shock_spread_spacings".into(),
             ));
         }
         ReferenceKind::None => {}

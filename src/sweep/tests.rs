@@ -338,13 +338,17 @@ fn best_toml_is_a_loadable_case() {
 }
 
 #[test]
-fn a_sedov_row_reads_the_disc_the_shock_and_the_shell() {
+fn a_sedov_row_reads_the_disc_the_shock_the_shell_and_the_spread() {
     let m = metrics(ReferenceKind::Sedov);
     let names: Vec<&str> = m.iter().map(|x| x.name.as_str()).collect();
-    assert_eq!(names, ["l1_rho", "l1_u", "l1_p", "shock", "shell"]);
+    assert_eq!(
+        names,
+        ["l1_rho", "l1_u", "l1_p", "shock", "shell", "spread"]
+    );
     let o = Objective::parse("l1_rho", &m).unwrap();
-    // An offset is not a norm: the objective refuses it.
+    // An offset is not a norm: the objective refuses it; the spread is never negative.
     assert!(Objective::parse("shell", &m).is_err());
+    assert!(Objective::parse("l1_rho+0.01*spread", &m).is_ok());
     let s = serde_json::json!({
         "status": "finished",
         "t": 0.6,
@@ -353,6 +357,7 @@ fn a_sedov_row_reads_the_disc_the_shock_and_the_shell() {
             "disc": {"rho": 0.5, "u": 0.25, "p": 0.125},
             "shock_spacings": 1.06,
             "shell_spacings": 0.52,
+            "shock_spread_spacings": 0.66,
         },
     });
     let g = grid(&["alpha_rho=0,1"]);
@@ -360,7 +365,14 @@ fn a_sedov_row_reads_the_disc_the_shock_and_the_shell() {
     assert_eq!(r.outcome, Outcome::Finished);
     assert_eq!(
         r.values,
-        [Some(0.5), Some(0.25), Some(0.125), Some(1.06), Some(0.52)]
+        [
+            Some(0.5),
+            Some(0.25),
+            Some(0.125),
+            Some(1.06),
+            Some(0.52),
+            Some(0.66)
+        ]
     );
     assert_eq!(r.objective, Some(0.5));
 }

@@ -667,17 +667,17 @@ pub fn table(s: &Summary) -> String {
             let _ = writeln!(
                 o,
                 "  shell (centroid of the density excess between {} R and {} R): {d:+.2} spacings from the exact's",
-                crate::sedov::compare::CORE_RADII,
-                crate::sedov::compare::DISC_RADII
+                sedov::CORE_RADII,
+                sedov::DISC_RADII
             );
         }
         if let Some(spread) = c.shock_spread_spacings {
             let at = |k: usize| c.sector_shock_spacings[k].unwrap_or(f64::NAN);
-            let q = crate::sedov::compare::SECTORS / 8;
+            let q = sedov::SECTORS / 8;
             let _ = writeln!(
                 o,
                 "  front by direction ({} sectors): spread {spread:.2} spacings; along +x {:+.2}, the diagonal x = y {:+.2}, +y {:+.2}",
-                crate::sedov::compare::SECTORS,
+                sedov::SECTORS,
                 at(0),
                 at(q),
                 at(2 * q)

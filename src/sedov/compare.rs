@@ -280,16 +280,21 @@ pub fn compare(s: &Snapshot, reference: &SedovReference, dx: f64) -> SedovCompar
     };
     let by = |a: f64, m: f64| if m > 0.0 { a / m } else { f64::NAN };
     let (shock_radius, rho_peak) = shock_of_rings(&rings(&prof, dx, disc_radius), sol.rho0);
-    let sector_shock_spacings: Vec<Option<f64>> = (0..SECTORS)
-        .map(|k| {
-            let width = std::f64::consts::TAU / SECTORS as f64;
-            // Sector k is centred on the angle k * width.
-            let in_sector = |q: &&[f64; 8]| {
-                let a = (q[7] + 0.5 * width).rem_euclid(std::f64::consts::TAU);
-                ((a / width) as usize).min(SECTORS - 1) == k
-            };
-            let ring = rings(prof.iter().filter(in_sector), dx, disc_radius);
-            shock_of_rings(&ring, sol.rho0).0.map(|r| (r - big_r) / dx)
+    // The particles of each sector in one pass (sorted by radius still); sector k is centred
+    // on the angle k * width.
+    let width = std::f64::consts::TAU / SECTORS as f64;
+    let mut sectors: Vec<Vec<&[f64; 8]>> = vec![Vec::new(); SECTORS];
+    for q in &prof {
+        let a = (q[7] + 0.5 * width).rem_euclid(std::f64::consts::TAU);
+        sectors[((a / width) as usize).min(SECTORS - 1)].push(q);
+    }
+    let offset = |r: f64| (r - big_r) / dx;
+    let sector_shock_spacings: Vec<Option<f64>> = sectors
+        .into_iter()
+        .map(|sector| {
+            shock_of_rings(&rings(sector, dx, disc_radius), sol.rho0)
+                .0
+                .map(offset)
         })
         .collect();
     let found: Vec<f64> = sector_shock_spacings.iter().flatten().copied().collect();
@@ -321,7 +326,7 @@ pub fn compare(s: &Snapshot, reference: &SedovReference, dx: f64) -> SedovCompar
         disc_radius,
         shock_radius_exact: big_r,
         shock_radius,
-        shock_spacings: shock_radius.map(|r| (r - big_r) / dx),
+        shock_spacings: shock_radius.map(offset),
         shell_spacings,
         sector_shock_spacings,
         shock_spread_spacings,
